@@ -1,0 +1,63 @@
+"""What every hmtt command line shares: parser construction, error reporting, exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any, Callable
+
+from hmtt import __version__
+from hmtt.errors import HmttError
+
+__all__ = ["make_parser", "run", "print_json", "add_common", "EXIT_OK", "EXIT_FAIL", "EXIT_USAGE"]
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse parser that exits with 2 on usage errors (argparse's own convention)."""
+
+
+def make_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, description=description,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"{prog} {__version__}")
+    return p
+
+
+def add_common(p: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
+    """``--quiet`` (no progress bar) and, optionally, ``--json`` (machine-readable output)."""
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+    if json_flag:
+        p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def print_json(obj: Any) -> None:
+    """Deterministic JSON on stdout."""
+    sys.stdout.write(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def run(parser: argparse.ArgumentParser, argv: list[str] | None,
+        handler: Callable[[argparse.Namespace], int] | None = None) -> int:
+    """Parse ``argv`` and call ``handler`` (or ``args.func``); map errors to exit codes.
+
+    A :class:`~hmtt.errors.HmttError` prints ``PROG: error: message`` and returns 1; usage
+    errors return 2; ``--help`` returns 0.
+    """
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help / --version (0) or a usage error (2)
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    func = handler or getattr(args, "func", None)
+    if func is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return int(func(args) or 0)
+    except HmttError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return EXIT_FAIL
+    except KeyboardInterrupt:
+        print(f"{parser.prog}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,35 @@
+"""``hmtt-annotate``: build, edit, check and convert ground truth from the terminal.
+
+Subcommands are registered by modules, each owning a group of them: ``annotate_io``
+(stats, convert, validate), ``annotate_render`` (render), ``annotate_edit`` (the editing
+tool). Each module has ``register(subparsers)``; a handler returns the exit code.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from hmtt.cli._common import make_parser, run
+
+DESCRIPTION = """Build, edit, check and convert ground-truth annotations (hmtt XML, CAVIAR
+CVML, PETS 2009 XML, MOTChallenge txt, CVAT for video 1.1 XML) without a display."""
+
+SUBCOMMAND_MODULES = ("annotate_io", "annotate_render", "annotate_edit")
+
+
+def build_parser():
+    p = make_parser("hmtt-annotate", DESCRIPTION)
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMAND_MODULES:
+        try:
+            mod = importlib.import_module(f"hmtt.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"hmtt.cli.{name}":
+                raise
+            continue  # that group of subcommands is not built yet
+        mod.register(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(build_parser(), argv)

@@ -1,0 +1,1 @@
+"""Frame sources, ground-truth formats and synthetic scenes (:mod:`hmtt.datasets`)."""
