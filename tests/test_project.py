@@ -1,0 +1,92 @@
+"""Project-level contracts: layering, CLIs, README Quickstart == CI."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "hmtt"
+
+# a module of each layer may import only the layers listed for it (and the shared types)
+SHARED = {"hmtt", "hmtt.errors", "hmtt.geometry", "hmtt.frame", "hmtt.annotations",
+          "hmtt.config", "hmtt._io", "hmtt._progress", "hmtt.datasets.sequence"}
+ALLOWED = {
+    "detection": {"detection"},
+    "lowlevel": {"detection", "lowlevel"},
+    "highlevel": {"detection", "lowlevel", "highlevel"},
+    "evaluate": {"evaluate", "datasets"},
+    "datasets": {"datasets"},
+}
+EDGE_LIBS = {"matplotlib", "rerun", "argparse"}
+CORE = ("detection", "lowlevel", "highlevel", "pf", "baseline", "evaluate")
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+    return out
+
+
+def _modules(layer: str):
+    return sorted((PKG / layer).rglob("*.py"))
+
+
+@pytest.mark.parametrize("layer", sorted(ALLOWED))
+def test_layers_import_downward_only(layer):
+    bad = []
+    for f in _modules(layer):
+        for mod in _imports(f):
+            if not mod.startswith("hmtt") or mod in SHARED:
+                continue
+            top = mod.split(".")[1]
+            if top not in ALLOWED[layer] and not (top == "datasets" and mod in SHARED):
+                bad.append(f"{f.relative_to(ROOT)} imports {mod}")
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("layer", CORE)
+def test_core_never_imports_edge_libraries(layer):
+    bad = []
+    for f in _modules(layer):
+        for mod in _imports(f):
+            if mod.split(".")[0] in EDGE_LIBS or mod.startswith(("hmtt.reports", "hmtt.cli")):
+                bad.append(f"{f.relative_to(ROOT)} imports {mod}")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_top_level_code_packages():
+    for name in ("datasets", "annotate", "evaluate", "reports"):
+        assert not (ROOT / name / "__init__.py").exists(), f"{name}/ must hold resources, not code"
+
+
+@pytest.mark.parametrize("module", ["data", "annotate", "track", "eval"])
+def test_every_cli_has_help(module, capsys):
+    import importlib
+
+    main = importlib.import_module(f"hmtt.cli.{module}").main
+    assert main(["--help"]) == 0
+    assert "usage:" in capsys.readouterr().out
+    assert main(["--definitely-not-an-option"]) == 2
+
+
+def test_readme_quickstart_has_two_commands_and_ci_runs_the_second():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    m = re.search(r"## Quickstart\n(.*?)\n## ", readme, re.S)
+    assert m, "README needs a Quickstart section"
+    blocks = re.findall(r"```(?:sh|bash|console)?\n(.*?)```", m.group(1), re.S)
+    commands = [ln for b in blocks for ln in b.splitlines() if ln.strip() and not ln.startswith("#")]
+    assert len(commands) == 2, commands
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    test_cmd = commands[1].strip()
+    ci_lines = [ln.strip() for ln in ci.splitlines()]
+    # CI runs the README test command with pip's -q flags added
+    assert test_cmd.replace("pip install ", "pip install -q ") in ci_lines, (test_cmd, ci_lines)
