@@ -1,0 +1,47 @@
+"""Scene events and occlusion inference (§5.5.7.2–3) rule by rule."""
+
+import numpy as np
+
+from hmtt.geometry import Mask
+from hmtt.highlevel.scene import (SceneConfig, SceneStatus, next_scene_status, occlusion_status,
+                                  region_fractions)
+
+S = SceneStatus
+
+
+def test_region_fractions():
+    roi = np.zeros((20, 20), bool)
+    roi[:, :10] = True
+    border = np.zeros((20, 20), bool)
+    border[:, :12] = True
+    target = Mask(8, 0, np.ones((2, 6), bool))  # columns 8..13: 2 in ROI, 4 in ROI+border
+    assert region_fractions(target, roi, border) == (2 / 6, 4 / 6)
+    assert region_fractions(Mask(18, 0, np.ones((1, 4), bool)), roi, border) == (0.0, 0.0)
+
+
+def test_scene_status_lifecycle():
+    assert next_scene_status(None, 0.3, 0.8) == S.ENTERING
+    assert next_scene_status(None, 1.0, 1.0) == S.INSIDE
+    assert next_scene_status(None, 0.5, 1.0, from_split=True) == S.APPEARING
+    assert next_scene_status(S.ENTERING, 0.9, 1.0) == S.ENTERING
+    assert next_scene_status(S.ENTERING, 1.0, 1.0) == S.INSIDE
+    cfg = SceneConfig(appearing_frames=3)
+    assert next_scene_status(S.APPEARING, 1.0, 1.0, confident_updates=2, cfg=cfg) == S.APPEARING
+    assert next_scene_status(S.APPEARING, 1.0, 1.0, confident_updates=3, cfg=cfg) == S.INSIDE
+    assert next_scene_status(S.INSIDE, 0.9, 1.0) == S.INSIDE  # still within the border
+    assert next_scene_status(S.INSIDE, 0.5, 0.7) == S.EXITING
+    assert next_scene_status(S.EXITING, 1.0, 1.0) == S.INSIDE  # came back
+    assert next_scene_status(S.EXITING, 0.0, 0.0) == S.REMOVED
+    assert next_scene_status(S.EXITING, 0.2, 0.6, low_confidence_abt=True) == S.REMOVED
+
+
+def test_occlusion_inference_and_hysteresis():
+    cfg = SceneConfig(significant_collision=0.1, likelihood_fall=2.0, min_sigma=0.0)
+    # significant collision and a fall beyond μ + 2σ = 0.2
+    assert occlusion_status(False, 0.3, 0.25, 0.1, 0.05, can_update=False, cfg=cfg)
+    assert not occlusion_status(False, 0.05, 0.25, 0.1, 0.05, can_update=False, cfg=cfg)
+    assert not occlusion_status(False, 0.3, 0.15, 0.1, 0.05, can_update=True, cfg=cfg)
+    # holds while ambiguous: collision gone but likelihood still low
+    assert occlusion_status(True, 0.0, 0.3, 0.1, 0.05, can_update=False, cfg=cfg)
+    assert occlusion_status(True, 0.3, 0.1, 0.1, 0.05, can_update=True, cfg=cfg)
+    assert not occlusion_status(True, 0.0, 0.1, 0.1, 0.05, can_update=True, cfg=cfg)
