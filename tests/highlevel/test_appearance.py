@@ -121,3 +121,25 @@ def test_model_updating_rate_and_self_similarity_stats():
     assert count == 4
     assert mu == pytest.approx(np.mean(dists))
     assert sigma == pytest.approx(np.std(dists, ddof=1))
+
+
+def test_target_and_ring_histograms_on_a_constructed_frame():
+    from hmtt.highlevel.target_model import ring_histograms, target_histograms
+
+    img = np.zeros((60, 60, 3), np.uint8)
+    img[:] = (0, 0, 255)  # blue background
+    e = Ellipse(30, 30, 20, 20, 0)
+    ys, xs = np.mgrid[0:60, 0:60]
+    inside = e.contains(xs, ys)
+    img[inside] = (255, 0, 0)  # red target
+    r = int(np.flatnonzero((FEATURE_WEIGHTS == [1, 0, 0]).all(axis=1))[0])
+    h = target_histograms(img, e, features=[r])
+    assert h.shape == (1, 64) and h[0, 63] == pytest.approx(1.0)
+    # a silhouette covering only the left half: still only red pixels
+    sil = np.zeros((60, 60), bool)
+    sil[:, :30] = True
+    assert target_histograms(img, e, silhouette=sil, features=[r])[0, 63] == pytest.approx(1.0)
+    q = ring_histograms(img, e, features=[r])
+    assert q[0, 0] == pytest.approx(1.0)  # the ring sees only blue (R = 0)
+    none = target_histograms(img, e, silhouette=np.zeros((60, 60), bool), features=[r])
+    assert none.sum() == 0.0
