@@ -1,0 +1,237 @@
+"""The labelled-sample particle filter (Algorithm 3): pure steps with hand-computed values,
+tracking on constructed scenes, the occlusion rule and determinism."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _pf_scenes import crossing, two_separated  # noqa: E402
+
+from hmtt.annotations import Annotation, Source, TargetRecord
+from hmtt.config import config_from_dict, config_to_dict
+from hmtt.errors import AnnotationError, ConfigError, SequenceError
+from hmtt.geometry import Ellipse
+from hmtt.pf import PFConfig, ParticleFilter, run_filter, run_tracker
+from hmtt.pf.filter import InitTarget, normalise_weights, regularised_estimate, resample_indices
+
+
+class FixedUniforms:
+    """Stands in for a Generator: returns the given uniforms in order."""
+
+    def __init__(self, values):
+        self.values = list(values)
+
+    def random(self, n=None):
+        if n is None:
+            return self.values.pop(0)
+        out, self.values = self.values[:n], self.values[n:]
+        return np.array(out)
+
+
+# ----------------------------------------------------------------------- pure steps
+
+def test_normalise_weights_eq_4_37():
+    w = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
+    lab = np.array([0, 0, 1, 1, 1])
+    out = normalise_weights(w, lab, 2)
+    np.testing.assert_allclose(out, [1 / 6, 1 / 3, 3 / 34, 4 / 34, 10 / 34])
+    np.testing.assert_allclose(normalise_weights(w, lab, 2, per_target=False), w / 20.0)
+
+
+def test_normalise_weights_degenerate_target_uniform_and_absent_target():
+    w = np.array([0.0, 0.0, 1.0, 3.0])
+    lab = np.array([0, 0, 2, 2])  # target 1 has no sample: L = 2 targets present
+    np.testing.assert_allclose(normalise_weights(w, lab, 3), [0.25, 0.25, 0.125, 0.375])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 1e3), st.integers(0, 3)), min_size=1, max_size=40))
+def test_normalise_weights_each_target_sums_to_one_over_L(items):
+    w = np.array([a for a, _ in items])
+    lab = np.array([b for _, b in items])
+    out = normalise_weights(w, lab, 4)
+    present = np.unique(lab)
+    for l in present:
+        assert out[lab == l].sum() == pytest.approx(1.0 / len(present))
+    assert out.sum() == pytest.approx(1.0)
+
+
+def test_regularised_estimate_eq_4_38():
+    x, u, w = regularised_estimate(np.array([10.0, 20.0]), np.array([2.0, -1.0]),
+                                   np.array([30.0, 16.0]), np.array([13.0, 18.0]),
+                                   np.array([32.0, 15.0]), alpha_position=0.5,
+                                   alpha_speed=0.3, alpha_size=0.25)
+    np.testing.assert_allclose(x, [12.5, 18.5])
+    np.testing.assert_allclose(u, [2.15, -1.15])
+    np.testing.assert_allclose(w, [30.5, 15.75])
+
+
+def test_resample_multinomial_follows_cumulative_weights():
+    # c = [0.1, 0.1, 0.7, 1.0]: r -> smallest k with c_k > r; the zero weight is never drawn
+    w = np.array([0.1, 0.0, 0.6, 0.3])
+    idx = resample_indices(w, 5, FixedUniforms([0.05, 0.1, 0.69, 0.7, 0.99]))
+    assert idx.tolist() == [0, 2, 2, 3, 3]
+
+
+def test_resample_systematic_points():
+    w = np.array([0.1, 0.0, 0.6, 0.3])
+    idx = resample_indices(w, 4, FixedUniforms([0.5]), method="systematic")
+    assert idx.tolist() == [2, 2, 2, 3]  # points 0.125, 0.375, 0.625, 0.875
+
+
+def test_resample_frequencies_and_errors():
+    w = np.array([0.2, 0.8])
+    idx = resample_indices(w, 20000, np.random.default_rng(1))
+    assert abs(np.mean(idx == 1) - 0.8) < 0.015
+    with pytest.raises(ValueError):
+        resample_indices(np.zeros(3), 2, np.random.default_rng(1))
+    with pytest.raises(ValueError):
+        resample_indices(w, 2, np.random.default_rng(1), method="stratified-ish")
+
+
+# ----------------------------------------------------------------------- config
+
+def test_config_validation_and_toml_round_trip():
+    for bad in ({"n_samples": 0}, {"likelihood": "hog"}, {"alpha_position": 1.5},
+                {"colour_sigma": 0.0}, {"inner_margin": 0.4}, {"resampling": "x"},
+                {"template_size": (1, 5)}, {"sigma_position": -1.0}):
+        with pytest.raises(ValueError, match="Got"):
+            PFConfig(**bad)
+    cfg = PFConfig(n_samples=50, weight_normalisation=False, template_size=(8, 12))
+    assert config_from_dict(PFConfig, config_to_dict(cfg)) == cfg
+    with pytest.raises(ConfigError):
+        config_from_dict(PFConfig, {"n_sampels": 3})
+
+
+# ----------------------------------------------------------------------- tracking
+
+def _errors(seq, snaps):
+    gt = seq.ground_truth()
+    out = {}
+    for s in snaps:
+        for t in s.targets:
+            g = {r.target_id: r for r in gt.records_at(s.frame_number)}[t.target_id].ellipse
+            out.setdefault(t.target_id, []).append(math.hypot(t.ellipse.cx - g.cx, t.ellipse.cy - g.cy))
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.mark.parametrize("kw, banded, tol_mean, tol_max, tol_speed", [
+    ({"likelihood": "colour"}, False, 3.0, 6.0, 0.6),
+    # a grey template needs structure inside the target (a uniform ellipse is flat along
+    # its axis); the scene's noise is σ = 8 grey levels
+    ({"likelihood": "grey", "grey_sigma": 10.0}, True, 4.0, 10.0, 1.0)])
+def test_tracks_two_separated_targets(kw, banded, tol_mean, tol_max, tol_speed):
+    seq = two_separated(40, banded=banded)
+    ann, snaps = run_filter(seq, PFConfig(**kw))
+    assert len(snaps) == 40 and ann.target_ids() == [0, 1]
+    errs = _errors(seq, snaps)
+    for tid, e in errs.items():
+        # the filter starts with zero speed: judge it once the speed has converged
+        assert e[10:].mean() < tol_mean, (tid, e[10:].mean())
+        assert e.max() < tol_max, (tid, e.max())
+    # the estimated speed converges to the true ±2 px/frame
+    assert snaps[-1].target(0).speed[0] == pytest.approx(2.0, abs=tol_speed)
+    assert snaps[-1].target(1).speed[0] == pytest.approx(-2.0, abs=tol_speed)
+    assert all(r.source == Source.TRACKER and r.ellipse is not None and r.box is not None
+               for r in ann.records)
+
+
+def test_weight_normalisation_invariant_in_the_filter():
+    seq = two_separated(15)
+    _, snaps = run_filter(seq, PFConfig())
+    for s in snaps[1:]:
+        for l in range(2):
+            assert s.weights[s.labels == l].sum() == pytest.approx(0.5)
+        assert sum(t.n_samples for t in s.targets) == 100
+        for t in s.targets:
+            assert 1.0 <= t.survival_diagnostic <= t.n_propagated
+            assert 0 < t.survival_rate <= 100
+
+
+def test_without_normalisation_weights_follow_likelihoods():
+    seq = two_separated(6)
+    _, snaps = run_filter(seq, PFConfig(weight_normalisation=False))
+    s = snaps[-1]
+    assert s.weights.sum() == pytest.approx(1.0)
+    assert abs(s.weights[s.labels == 0].sum() - 0.5) > 1e-6
+
+
+def test_deterministic_for_a_seed():
+    seq = two_separated(12)
+    a1, s1 = run_filter(seq, PFConfig(seed=3))
+    a2, s2 = run_filter(seq, PFConfig(seed=3))
+    a3, s3 = run_filter(seq, PFConfig(seed=4))
+    assert a1 == a2
+    for x, y in zip(s1, s2):
+        assert np.array_equal(x.samples, y.samples) and np.array_equal(x.labels, y.labels)
+        assert np.array_equal(x.weights, y.weights)
+    assert not np.array_equal(s1[-1].samples, s3[-1].samples)
+    # an explicit Generator gives the same as the config seed
+    _, s4 = run_filter(seq, PFConfig(seed=0), rng=np.random.default_rng(3))
+    assert np.array_equal(s4[-1].samples, s1[-1].samples)
+
+
+def test_occluded_target_is_not_resampled_nor_updated():
+    seq = crossing(50)
+    gt = seq.ground_truth()
+    init = [InitTarget(r.target_id, r.ellipse) for r in gt.records_at(0)]
+    pf = ParticleFilter(PFConfig(), init)
+    prev = None
+    n_occluded = 0
+    for frame in seq:
+        before = None if prev is None else {
+            "pos": pf._targets[0].pos.copy(), "vel": pf._targets[0].vel.copy(),
+            "size": pf._targets[0].size.copy(), "lam": pf._targets[0].lam,
+            "model": pf._targets[0].model.copy()}
+        snap = pf.update(frame)
+        t0 = snap.target(0)
+        if t0.occluded:
+            n_occluded += 1
+            # samples kept exactly as propagated, none added or removed
+            assert np.array_equal(pf._samples[pf._labels == 0], snap.samples[snap.labels == 0])
+            assert t0.n_samples == t0.n_propagated
+            assert math.isnan(t0.survival_rate) and not t0.appearance_updated
+            # position only propagated; speed, size, λ and appearance frozen
+            np.testing.assert_allclose(pf._targets[0].pos, before["pos"] + before["vel"])
+            assert np.array_equal(pf._targets[0].vel, before["vel"])
+            assert np.array_equal(pf._targets[0].size, before["size"])
+            assert pf._targets[0].lam == before["lam"]
+            assert np.array_equal(pf._targets[0].model, before["model"])
+            assert t0.predicted_overlap > 0.3
+        prev = snap
+    assert n_occluded >= 3  # the red target (behind) is hidden for several frames
+    assert not prev.target(0).occluded
+    # both targets recovered after the crossing
+    errs = _errors(seq, [prev])
+    assert errs[0][0] < 4.0 and errs[1][0] < 4.0
+
+
+def test_without_occlusion_handling_no_target_is_flagged():
+    seq = crossing(35)
+    _, snaps = run_filter(seq, PFConfig(occlusion_handling=False))
+    assert not any(t.occluded for s in snaps for t in s.targets)
+
+
+def test_initialisation_sources_and_errors():
+    seq = two_separated(5)
+    dets = [TargetRecord(frame=2, target_id=7, ellipse=Ellipse(34, 35, 30, 16, math.pi / 2))]
+    ann = run_tracker(seq, PFConfig(), init=dets, quiet=True)
+    assert ann.frames() == [2, 3, 4] and ann.target_ids() == [7]
+    seq._gt = None
+    with pytest.raises(SequenceError, match="no ground truth"):
+        run_tracker(seq, PFConfig(), quiet=True)
+    with pytest.raises(AnnotationError, match="no pixel inside"):
+        run_tracker(seq, PFConfig(), init=[TargetRecord(frame=0, target_id=1,
+                                                        ellipse=Ellipse(900, 900, 10, 5))], quiet=True)
+    with pytest.raises(AnnotationError, match="one frame"):
+        run_tracker(seq, PFConfig(), init=[dets[0], dets[0].replace(frame=3, target_id=8)], quiet=True)
+    with pytest.raises(AnnotationError, match="no visible"):
+        run_tracker(seq, PFConfig(), init=Annotation(), quiet=True)
