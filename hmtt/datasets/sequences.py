@@ -426,8 +426,8 @@ class ImageFolderSequence(_Substituting, Sequence):
                    f"(pattern {self.pattern.display}): {shown}{more}")
             if not self.skip_corrupt:
                 first = self.missing[0]
-                raise FrameReadError(msg + ". Pass skip_corrupt to replace them by the previous "
-                                     "frame.", index=first - lo,
+                raise FrameReadError(msg + ". Pass skip_corrupt=True (--skip-corrupt on "
+                                     "the command line) to replace each by the previous frame.", index=first - lo,
                                      path=str(self.folder / self.pattern.name_of(first)))
             for n in self.missing:
                 self.substituted[n - lo] = (f"frame {n - lo} ({self.folder / self.pattern.name_of(n)}): "
