@@ -1,0 +1,151 @@
+"""Helpers shared by the ground-truth format modules: number parsing and formatting,
+located errors, attribute lookups."""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Callable, Iterable, TypeVar
+
+from lxml import etree
+
+from hmtt.annotations import Attrs, attrs
+from hmtt.errors import AnnotationError, FormatError
+
+T = TypeVar("T")
+
+__all__ = ["fmt_num", "fmt_exact", "parse_float", "parse_int", "parse_bool01", "where",
+           "located", "get_attr", "merge_attrs", "split_attrs", "attr_dict"]
+
+
+def fmt_exact(v: float) -> str:
+    """``repr`` of a float: ``float(fmt_exact(v)) == v`` exactly (canonical hmtt XML)."""
+    if not math.isfinite(v):
+        raise AnnotationError(f"cannot write a non-finite number. Got {v!r}.")
+    return repr(float(v))
+
+
+def fmt_num(v: float) -> str:
+    """A coordinate for the foreign formats (CAVIAR, PETS, MOT, CVAT).
+
+    Integral values are written as integers (``361``, as CAVIAR and MOT files have them).
+    Other values are written with ``repr`` when 15 significant digits already give the
+    exact float, else rounded to 15 significant digits: a value read as ``548.2`` that went
+    through ``x = xc - w/2`` and back (``xc = x + w/2``) is written ``548.2`` again
+    instead of ``548.2000000000001``.
+    """
+    v = float(v)
+    if not math.isfinite(v):
+        raise AnnotationError(f"cannot write a non-finite number. Got {v!r}.")
+    if v.is_integer() and abs(v) < 1e15:
+        return str(int(v))
+    s15 = f"{v:.15g}"
+    return repr(v) if float(s15) == v else s15
+
+
+def where(path: str | os.PathLike[str] | None, el: etree._Element | None = None,
+          element: str | None = None) -> dict:
+    """Keyword arguments of :class:`FormatError` for an element."""
+    return {"path": None if path is None else str(path),
+            "line": None if el is None else el.sourceline,
+            "element": element if element is not None else (
+                None if el is None or not isinstance(el.tag, str) else el.tag)}
+
+
+def located(path, el, func: Callable[[], T]) -> T:
+    """Run ``func`` and turn ``ValueError`` / :class:`AnnotationError` (from the shared
+    types' validation) into a :class:`FormatError` located at ``el``."""
+    try:
+        return func()
+    except FormatError:
+        raise
+    except (ValueError, TypeError, AnnotationError) as exc:
+        raise FormatError(str(exc), **where(path, el)) from None
+
+
+def get_attr(el: etree._Element, name: str, path, *, required: bool = True,
+             default: str | None = None) -> str | None:
+    v = el.get(name)
+    if v is None:
+        if required:
+            raise FormatError(f"missing attribute {name!r}", **where(path, el))
+        return default
+    return v
+
+
+def parse_float(text: str | None, what: str, path, el, *, finite: bool = True,
+                min_value: float | None = None) -> float:
+    if text is None:
+        raise FormatError(f"missing {what}", **where(path, el))
+    try:
+        v = float(text.strip())
+    except ValueError:
+        raise FormatError(f"{what} must be a number. Got {text!r}.", **where(path, el)) from None
+    if finite and not math.isfinite(v):
+        raise FormatError(f"{what} must be finite. Got {text!r}.", **where(path, el))
+    if min_value is not None and v < min_value:
+        raise FormatError(f"{what} must be >= {min_value:g}. Got {text!r}.", **where(path, el))
+    return v
+
+
+def parse_int(text: str | None, what: str, path, el, *, min_value: int | None = None) -> int:
+    if text is None:
+        raise FormatError(f"missing {what}", **where(path, el))
+    s = text.strip()
+    try:
+        v = int(s)
+    except ValueError:
+        raise FormatError(f"{what} must be an integer. Got {text!r}.", **where(path, el)) from None
+    if min_value is not None and v < min_value:
+        raise FormatError(f"{what} must be >= {min_value}. Got {text!r}.", **where(path, el))
+    return v
+
+
+def parse_bool01(text: str | None, what: str, path, el, default: bool | None = None) -> bool:
+    if text is None:
+        if default is None:
+            raise FormatError(f"missing {what}", **where(path, el))
+        return default
+    s = text.strip().lower()
+    if s in ("1", "true", "yes"):
+        return True
+    if s in ("0", "false", "no"):
+        return False
+    raise FormatError(f"{what} must be 0 or 1. Got {text!r}.", **where(path, el))
+
+
+def attr_dict(a: Attrs) -> dict[str, str]:
+    return dict(a)
+
+
+def merge_attrs(base: Attrs, extra: dict[str, str] | Iterable[tuple[str, str]]) -> Attrs:
+    d = dict(base)
+    d.update(dict(extra))
+    return attrs(d)
+
+
+def split_attrs(a: Attrs, prefix: str) -> tuple[dict[str, str], dict[str, str]]:
+    """``(with_prefix, others)``: attributes starting with ``prefix`` (prefix removed) and
+    the rest."""
+    mine, rest = {}, {}
+    for k, v in a:
+        if k.startswith(prefix):
+            mine[k[len(prefix):]] = v
+        else:
+            rest[k] = v
+    return mine, rest
+
+
+def frame_range(ann) -> range:
+    """Frame numbers a per-frame XML writer lists: the sequence's range when ``n_frames`` is
+    known (widened to every record), else from the first to the last record."""
+    frames = ann.frames()
+    if ann.sequence.n_frames is not None:
+        first = ann.sequence.first_frame
+        last = first + ann.sequence.n_frames - 1
+        if frames:
+            first, last = min(first, frames[0]), max(last, frames[-1])
+        return range(first, last + 1)
+    if not frames:
+        return range(0)
+    return range(frames[0], frames[-1] + 1)

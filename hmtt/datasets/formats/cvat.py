@@ -1,0 +1,395 @@
+"""CVAT for video XML 1.1 (the "interpolation" export: one ``<track>`` per object)::
+
+    <annotations>
+      <version>1.1</version>
+      <meta><task><name/><size/><mode>interpolation</mode><start_frame/><stop_frame/>
+                  <labels><label><name>person</name></label></labels>
+                  <original_size><width/><height/></original_size></task></meta>
+      <track id="0" label="person" source="manual">
+        <box frame="0" outside="0" occluded="0" keyframe="1"
+             xtl="10.0" ytl="20.0" xbr="40.0" ybr="100.0" z_order="0">
+          <attribute name="pose">walking</attribute>
+        </box>
+        <box frame="5" outside="1" occluded="0" keyframe="1" .../>   the track ends here
+      </track>
+      <track id="1" label="person"><polygon frame="0" ... points="x,y;x,y;x,y"/></track>
+    </annotations>
+
+Mapping: a track is a single target (``id``, ``label``; ``source`` and ``group_id`` kept as
+target attributes ``cvat.source`` / ``cvat.group_id``). Each shape with ``outside="0"`` is
+a record: ``<box>`` → ``box`` (``xtl ytl xbr ybr`` corners), ``<polygon>`` → ``contour``;
+``occluded`` → ``TargetRecord.occluded``; ``keyframe`` → ``TargetRecord.keyframe`` (and
+``source`` is ``interpolated`` for ``keyframe="0"``, ``manual`` otherwise); ``z_order`` and
+``rotation`` (when not 0) → ``cvat.z_order`` / ``cvat.rotation``; shape ``<attribute>`` s →
+``cvat.attr.{name}``. A shape with ``outside="1"`` makes *no* record; its frame is kept in
+the target attribute ``cvat.outside`` (space-separated frames) so that the writer emits the
+same outside markers (with the geometry of the record before them, as CVAT does).
+Frames are CVAT's 0-based task frames (``first_frame`` 0); ``<size>`` → ``n_frames``;
+``<original_size>`` → width/height; the task's ``id``, ``mode``, ``overlap``,
+``start_frame``, ``stop_frame``, ``frame_filter`` and the label names are kept as
+annotation attributes ``cvat.task.*`` / ``cvat.labels``.
+
+Writing other annotations: a target's outside markers are derived (after its last record
+unless that is the sequence's last frame, and at the start of every gap), frames are
+renumbered from 0, boxes are derived from ellipses where needed; groups, events, parts and
+other attributes cannot be held (see :func:`losses`). CVAT for *images* (``<image>``
+elements) is refused with a clear message.
+"""
+
+from __future__ import annotations
+
+import os
+
+from lxml import etree
+
+from hmtt._io import atomic_write_bytes
+from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord, attrs
+from hmtt.datasets.formats._common import (fmt_num, located, parse_bool01, parse_float,
+                                           parse_int, where)
+from hmtt.datasets.xmlsafe import parse_xml
+from hmtt.errors import AnnotationError, FormatError
+from hmtt.geometry import Box, Polygon
+
+__all__ = ["read", "write", "losses", "to_bytes", "from_tree"]
+
+C = "cvat."
+_TASK_KEYS = ("id", "mode", "overlap", "start_frame", "stop_frame", "frame_filter")
+_UNSUPPORTED = ("polyline", "points", "cuboid", "ellipse", "mask", "skeleton", "tag")
+
+
+def _points(text: str | None, path, el) -> Polygon:
+    if text is None:
+        raise FormatError("missing attribute 'points'", **where(path, el))
+    pts = []
+    for tok in text.strip().split(";"):
+        if not tok.strip():
+            continue
+        xs, sep, ys = tok.partition(",")
+        if not sep:
+            raise FormatError(f"points must be 'x,y;x,y;...'. Got {text[:60]!r}.",
+                              **where(path, el))
+        pts.append((parse_float(xs, "point x", path, el), parse_float(ys, "point y", path, el)))
+    if len(pts) < 3:
+        raise FormatError(f"a polygon needs at least 3 points. Got {len(pts)}.", **where(path, el))
+    return located(path, el, lambda: Polygon(tuple(pts)))
+
+
+def _read_meta(meta, path, out_attrs: dict[str, str]) -> dict:
+    info: dict = {}
+    task = meta.find("task")
+    if task is None:
+        return info
+    name = task.findtext("name")
+    if name is not None:
+        info["name"] = name.strip()
+    size = task.find("size")
+    if size is not None and (size.text or "").strip():
+        info["n_frames"] = parse_int(size.text, "task size", path, size, min_value=0)
+    for k in _TASK_KEYS:
+        v = task.findtext(k)
+        if v is not None and v.strip():
+            out_attrs[f"{C}task.{k}"] = v.strip()
+    osz = task.find("original_size")
+    if osz is not None:
+        for k in ("width", "height"):
+            el = osz.find(k)
+            if el is not None and (el.text or "").strip():
+                info[k] = parse_int(el.text, f"original_size {k}", path, el, min_value=0)
+    labels = [(lb.findtext("name") or "").strip() for lb in task.iterfind("labels/label")]
+    if labels:
+        out_attrs[C + "labels"] = "\n".join(labels)
+    return info
+
+
+def from_tree(tree: etree._ElementTree, path: str) -> Annotation:
+    root = tree.getroot()
+    if root.tag != "annotations":
+        raise FormatError(f"root element is <{root.tag}>, expected <annotations>",
+                          **where(path, root))
+    ann_attrs: dict[str, str] = {}
+    info: dict = {}
+    version = None
+    records: list[TargetRecord] = []
+    targets: list[Target] = []
+    track_ids: dict[int, int] = {}
+    for child in root:
+        if not isinstance(child.tag, str):
+            continue
+        if child.tag == "version":
+            version = (child.text or "").strip()
+            if not version.startswith("1."):
+                raise FormatError(f"CVAT XML version 1.x expected. Got {version!r}.",
+                                  **where(path, child))
+        elif child.tag == "meta":
+            info = _read_meta(child, path, ann_attrs)
+        elif child.tag == "image":
+            raise FormatError("this is a CVAT for images export (<image> elements); export the "
+                              "task as 'CVAT for video 1.1'", **where(path, child))
+        elif child.tag == "track":
+            tid = parse_int(child.get("id"), "track id", path, child, min_value=0)
+            if tid in track_ids:
+                raise FormatError(f"track {tid} appears twice (first at line {track_ids[tid]})",
+                                  **where(path, child))
+            track_ids[tid] = child.sourceline
+            t, recs = _read_track(child, tid, path)
+            targets.append(t)
+            records.extend(recs)
+        elif child.tag == "tag":
+            raise FormatError("frame tags are not supported by hmtt's CVAT reader",
+                              **where(path, child))
+        else:
+            raise FormatError(f"unexpected <{child.tag}> in <annotations>", **where(path, child))
+    if version is None:
+        raise FormatError("no <version> element (CVAT XML 1.1 has <version>1.1</version>)",
+                          **where(path, root))
+    seq = located(path, root, lambda: SequenceInfo(
+        name=info.get("name", ""), width=info.get("width", 0), height=info.get("height", 0),
+        first_frame=0, n_frames=info.get("n_frames")))
+    return located(path, root, lambda: Annotation(sequence=seq, targets=tuple(targets),
+                                                  records=tuple(records),
+                                                  attributes=attrs(ann_attrs)))
+
+
+def _read_track(tr, tid: int, path) -> tuple[Target, list[TargetRecord]]:
+    t_attrs = {}
+    for k in ("source", "group_id"):
+        if tr.get(k) is not None:
+            t_attrs[C + k] = tr.get(k)
+    records = []
+    outside: list[int] = []
+    frames: dict[int, int] = {}
+    for sh in tr:
+        if not isinstance(sh.tag, str):
+            continue
+        if sh.tag in _UNSUPPORTED:
+            raise FormatError(f"<{sh.tag}> shapes are not supported (hmtt reads <box> and "
+                              "<polygon> tracks)", **where(path, sh))
+        if sh.tag not in ("box", "polygon"):
+            raise FormatError(f"unexpected <{sh.tag}> in <track>", **where(path, sh))
+        frame = parse_int(sh.get("frame"), "frame", path, sh, min_value=0)
+        if frame in frames:
+            raise FormatError(f"track {tid} has two shapes at frame {frame} (first at line "
+                              f"{frames[frame]})", **where(path, sh))
+        frames[frame] = sh.sourceline
+        is_out = parse_bool01(sh.get("outside"), "outside", path, sh, default=False)
+        occluded = parse_bool01(sh.get("occluded"), "occluded", path, sh, default=False)
+        keyframe = parse_bool01(sh.get("keyframe"), "keyframe", path, sh, default=True)
+        r_attrs = {}
+        z = sh.get("z_order")
+        if z is not None:
+            parse_int(z, "z_order", path, sh)
+            if z.strip() != "0":
+                r_attrs[C + "z_order"] = z.strip()
+        rot = sh.get("rotation")
+        if rot is not None:
+            if parse_float(rot, "rotation", path, sh) != 0.0:
+                r_attrs[C + "rotation"] = rot.strip()
+        for a in sh:
+            if not isinstance(a.tag, str):
+                continue
+            if a.tag != "attribute" or a.get("name") is None:
+                raise FormatError(f"unexpected <{a.tag}> in <{sh.tag}> (expected "
+                                  "<attribute name=...>)", **where(path, a))
+            r_attrs[f"{C}attr.{a.get('name')}"] = a.text or ""
+        if sh.tag == "box":
+            xtl, ytl, xbr, ybr = (parse_float(sh.get(k), k, path, sh)
+                                  for k in ("xtl", "ytl", "xbr", "ybr"))
+            if xbr < xtl or ybr < ytl:
+                raise FormatError(f"box corners are reversed (xtl={sh.get('xtl')}, "
+                                  f"xbr={sh.get('xbr')}, ytl={sh.get('ytl')}, "
+                                  f"ybr={sh.get('ybr')}): negative size", **where(path, sh))
+            geom = {"box": located(path, sh, lambda: Box.from_xyxy(xtl, ytl, xbr, ybr))}
+        else:
+            geom = {"contour": _points(sh.get("points"), path, sh)}
+        if is_out:
+            outside.append(frame)
+            continue
+        records.append(located(path, sh, lambda: TargetRecord(
+            frame=frame, target_id=tid, kind=Kind.SINGLE, occluded=occluded, keyframe=keyframe,
+            source=Source.MANUAL if keyframe else Source.INTERPOLATED,
+            attributes=attrs(r_attrs), **geom)))
+    if outside:
+        t_attrs[C + "outside"] = " ".join(str(f) for f in sorted(outside))
+    return Target(tid, Kind.SINGLE, label=tr.get("label", ""), attributes=attrs(t_attrs)), records
+
+
+def read(path: str | os.PathLike[str]) -> Annotation:
+    """Read a CVAT for video 1.1 XML file; errors name file, line and element."""
+    return from_tree(parse_xml(path), str(path))
+
+
+# ----------------------------------------------------------------------------- writing
+
+def _text(parent, tag: str, text: str) -> etree._Element:
+    el = etree.SubElement(parent, tag)
+    el.text = text
+    return el
+
+
+def _outside_frames(ann: Annotation, t: Target, frames: list[int], end: int | None) -> list[int]:
+    stored = dict(t.attributes).get(C + "outside")
+    have = set(frames)
+    if stored is not None:
+        out = []
+        for tok in stored.split():
+            try:
+                out.append(int(tok) - ann.sequence.first_frame)
+            except ValueError:
+                raise AnnotationError(f"target {t.target_id}: cvat.outside must list frame "
+                                      f"numbers. Got {stored!r}.") from None
+        return sorted(f for f in set(out) if f not in have and f >= 0)
+    out = []
+    for f in frames:
+        nxt = f + 1
+        if nxt not in have and (end is None or nxt < end):
+            out.append(nxt)
+    return out
+
+
+def _shape_kind(recs: tuple[TargetRecord, ...]) -> str:
+    if any(r.box is not None for r in recs):
+        return "box"
+    if all(r.contour is not None and len(r.contour.points) >= 3 for r in recs):
+        return "polygon"
+    return "box"
+
+
+def _shape(track, kind: str, frame: int, r: TargetRecord, *, outside: bool) -> None:
+    el = etree.SubElement(track, kind)
+    el.set("frame", str(frame))
+    el.set("outside", "1" if outside else "0")
+    el.set("occluded", "0" if outside else ("1" if r.occluded else "0"))
+    el.set("keyframe", "1" if outside else ("1" if r.keyframe else "0"))
+    if kind == "box":
+        b = r.region_box()
+        x1, y1, x2, y2 = b.xyxy
+        for k, v in (("xtl", x1), ("ytl", y1), ("xbr", x2), ("ybr", y2)):
+            el.set(k, fmt_num(v))
+    else:
+        el.set("points", ";".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in r.contour.points))
+    el.set("z_order", r.attribute(C + "z_order", "0"))
+    rot = r.attribute(C + "rotation")
+    if rot is not None:
+        el.set("rotation", rot)
+    for k, v in r.attributes:
+        if k.startswith(C + "attr."):
+            a = etree.SubElement(el, "attribute")
+            a.set("name", k[len(C + "attr."):])
+            a.text = v
+
+
+def to_bytes(ann: Annotation) -> bytes:
+    """The CVAT for video 1.1 document of the single targets of ``ann``."""
+    root = etree.Element("annotations")
+    _text(root, "version", "1.1")
+    meta = etree.SubElement(root, "meta")
+    task = etree.SubElement(meta, "task")
+    a = dict(ann.attributes)
+    off = ann.sequence.first_frame
+    frames_all = ann.frames()
+    if ann.sequence.n_frames is not None:
+        size = ann.sequence.n_frames
+    else:
+        size = (frames_all[-1] - off + 1) if frames_all else 0
+    _text(task, "id", a.get(C + "task.id", "0"))
+    _text(task, "name", ann.sequence.name)
+    _text(task, "size", str(size))
+    _text(task, "mode", a.get(C + "task.mode", "interpolation"))
+    _text(task, "overlap", a.get(C + "task.overlap", "0"))
+    _text(task, "start_frame", a.get(C + "task.start_frame", "0"))
+    _text(task, "stop_frame", a.get(C + "task.stop_frame", str(max(size - 1, 0))))
+    if C + "task.frame_filter" in a:
+        _text(task, "frame_filter", a[C + "task.frame_filter"])
+    singles = [t for t in ann.targets if t.kind == Kind.SINGLE]
+    names = [n for n in a.get(C + "labels", "").split("\n") if n]
+    for t in singles:
+        label = t.label or "person"
+        if label not in names:
+            names.append(label)
+    labels = etree.SubElement(task, "labels")
+    for n in names:
+        lb = etree.SubElement(labels, "label")
+        _text(lb, "name", n)
+    if ann.sequence.width or ann.sequence.height:
+        osz = etree.SubElement(task, "original_size")
+        _text(osz, "width", str(ann.sequence.width))
+        _text(osz, "height", str(ann.sequence.height))
+    end = ann.sequence.n_frames
+    for t in singles:
+        recs = ann.track(t.target_id)
+        if not recs and C + "outside" not in dict(t.attributes):
+            continue
+        if not recs:
+            continue
+        if t.target_id < 0:
+            raise AnnotationError(f"CVAT track ids are non-negative. Got target {t.target_id}.")
+        track = etree.SubElement(root, "track")
+        track.set("id", str(t.target_id))
+        track.set("label", t.label or "person")
+        ta = dict(t.attributes)
+        track.set("source", ta.get(C + "source", "manual"))
+        if C + "group_id" in ta:
+            track.set("group_id", ta[C + "group_id"])
+        kind = _shape_kind(recs)
+        rel = [r.frame - off for r in recs]
+        if rel and rel[0] < 0:
+            raise AnnotationError(f"target {t.target_id}: frame {recs[0].frame} is before the "
+                                  f"first frame {off}")
+        outs = _outside_frames(ann, t, rel, end)
+        by_frame = dict(zip(rel, recs))
+        for f in sorted(set(rel) | set(outs)):
+            if f in by_frame:
+                _shape(track, kind, f, by_frame[f], outside=False)
+            else:
+                prev = [g for g in rel if g < f]
+                ref = by_frame[prev[-1]] if prev else by_frame[rel[0]]
+                _shape(track, kind, f, ref, outside=True)
+    try:
+        return etree.tostring(root, xml_declaration=True, encoding="utf-8", pretty_print=True)
+    except ValueError as exc:
+        raise AnnotationError(f"cannot write CVAT XML: {exc}") from None
+
+
+def losses(ann: Annotation) -> list[str]:
+    """What CVAT for video (as hmtt writes it) cannot hold."""
+    out = []
+    groups = [r for r in ann.records if r.kind == Kind.GROUP]
+    if groups:
+        out.append(f"{len(groups)} group records of {len(ann.target_ids(Kind.GROUP))} groups and "
+                   "their memberships (written tracks are single targets)")
+    singles = [r for r in ann.records if r.kind == Kind.SINGLE]
+    kinds = {t.target_id: _shape_kind(ann.track(t.target_id)) for t in ann.targets
+             if t.kind == Kind.SINGLE and ann.track(t.target_id)}
+    if c := sum(1 for r in singles if kinds.get(r.target_id) == "box" and r.box is None):
+        out.append(f"{c} records have no box: their box is derived from the ellipse/contour")
+    if c := sum(1 for r in singles if r.ellipse is not None or r.mask_file
+                or (r.contour is not None and kinds.get(r.target_id) == "box")):
+        out.append(f"ellipse/mask (or contour beside a box) geometry of {c} records")
+    if c := sum(1 for r in singles if r.parts or r.occluded_regions):
+        out.append(f"head/feet/body points and occluded regions of {c} records")
+    if c := sum(1 for r in singles if not r.visible):
+        out.append(f"visible=False of {c} records")
+    if c := sum(1 for r in singles if r.confidence is not None):
+        out.append(f"confidence of {c} records")
+    if c := sum(1 for r in singles if r.source not in (
+            Source.MANUAL if r.keyframe else Source.INTERPOLATED,)):
+        out.append(f"source of {c} records (CVAT keeps the keyframe flag only)")
+    if c := sum(1 for r in singles if any(not k.startswith(C) for k, _ in r.attributes)):
+        out.append(f"non-CVAT attributes of {c} records")
+    if any(any(not k.startswith(C) for k, _ in t.attributes) for t in ann.targets):
+        out.append("non-CVAT target attributes")
+    if ann.events:
+        out.append(f"{len(ann.events)} events")
+    if ann.sequence.first_frame != 0 and ann.records:
+        out.append(f"frame numbering: frame {ann.sequence.first_frame} is written as CVAT frame 0")
+    if ann.sequence.fps:
+        out.append("frame rate")
+    if ann.provenance is not None or any(not k.startswith(C) for k, _ in ann.attributes):
+        out.append("provenance and annotation attributes")
+    return out
+
+
+def write(ann: Annotation, path: str | os.PathLike[str]) -> list[str]:
+    """Write ``ann`` as CVAT for video 1.1 XML, atomically; returns :func:`losses`."""
+    atomic_write_bytes(path, to_bytes(ann))
+    return losses(ann)

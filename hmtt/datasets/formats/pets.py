@@ -1,0 +1,146 @@
+"""PETS 2009 XML ground truth (the layout of the widely used PETS2009-S2L1 annotations)::
+
+    <dataset fname="S2L1_View_001.xml">
+      <frame number="0">
+        <objectlist>
+          <object id="0">
+            <box h="91.49" w="35.99" xc="548.2" yc="226.65"/>
+          </object>
+        </objectlist>
+      </frame>
+    </dataset>
+
+Boxes are centre ``(xc, yc)`` and size ``(w, h)`` in pixels, floats; attributes in any
+order. Mapping: single-target records with ``box``; ``<dataset fname>`` → the sequence name;
+``first_frame``/``n_frames`` from the frames listed (empty frames included). The writer
+rounds coordinates to 15 significant digits when the centre ↔ corner conversion left
+floating-point noise (``fmt_num``), so values typed with up to 15 digits come back as typed.
+"""
+
+from __future__ import annotations
+
+import os
+
+from lxml import etree
+
+from hmtt._io import atomic_write_bytes
+from hmtt.annotations import Annotation, Kind, SequenceInfo, TargetRecord
+from hmtt.datasets.formats._common import fmt_num, frame_range, located, parse_float, parse_int, where
+from hmtt.datasets.xmlsafe import parse_xml
+from hmtt.errors import AnnotationError, FormatError
+from hmtt.geometry import Box
+
+__all__ = ["read", "write", "losses", "to_bytes", "from_tree"]
+
+
+def from_tree(tree: etree._ElementTree, path: str) -> Annotation:
+    root = tree.getroot()
+    if root.tag != "dataset":
+        raise FormatError(f"root element is <{root.tag}>, expected <dataset>", **where(path, root))
+    records = []
+    seen: dict[tuple[int, int], int] = {}
+    numbers: list[int] = []
+    for fr in root:
+        if not isinstance(fr.tag, str):
+            continue
+        if fr.tag != "frame":
+            raise FormatError(f"unexpected <{fr.tag}> in <dataset>", **where(path, fr))
+        number = parse_int(fr.get("number"), "frame number", path, fr)
+        if number in numbers:
+            raise FormatError(f"frame {number} is listed twice", **where(path, fr))
+        numbers.append(number)
+        for lst in fr:
+            if not isinstance(lst.tag, str):
+                continue
+            if lst.tag != "objectlist":
+                raise FormatError(f"unexpected <{lst.tag}> in <frame> (PETS has <objectlist>)",
+                                  **where(path, lst))
+            for obj in lst:
+                if not isinstance(obj.tag, str):
+                    continue
+                if obj.tag != "object":
+                    raise FormatError(f"unexpected <{obj.tag}> in <objectlist>", **where(path, obj))
+                tid = parse_int(obj.get("id"), "object id", path, obj)
+                box_el = obj.find("box")
+                if box_el is None:
+                    raise FormatError(f"object {tid} has no <box>", **where(path, obj))
+                for child in obj:
+                    if isinstance(child.tag, str) and child.tag != "box":
+                        raise FormatError(f"unexpected <{child.tag}> in <object>",
+                                          **where(path, child))
+                xc, yc = (parse_float(box_el.get(k), k, path, box_el) for k in ("xc", "yc"))
+                w, h = (parse_float(box_el.get(k), k, path, box_el, min_value=0.0)
+                        for k in ("w", "h"))
+                box = located(path, box_el, lambda: Box.from_centre(xc, yc, w, h))
+                key = (number, tid)
+                if key in seen:
+                    raise FormatError(f"frame {number}: object {tid} appears twice (first at "
+                                      f"line {seen[key]})", **where(path, obj))
+                seen[key] = obj.sourceline
+                records.append(TargetRecord(frame=number, target_id=tid, box=box))
+    first = min(numbers) if numbers else 0
+    n_frames = max(numbers) - first + 1 if numbers else 0
+    return located(path, root, lambda: Annotation(
+        sequence=SequenceInfo(name=root.get("fname", ""), first_frame=first, n_frames=n_frames),
+        records=tuple(records)))
+
+
+def read(path: str | os.PathLike[str]) -> Annotation:
+    """Read a PETS 2009 XML ground truth; errors name file, line and element."""
+    return from_tree(parse_xml(path), str(path))
+
+
+def to_bytes(ann: Annotation) -> bytes:
+    root = etree.Element("dataset")
+    try:
+        root.set("fname", ann.sequence.name)
+    except ValueError as exc:
+        raise AnnotationError(f"cannot write the sequence name to XML: {exc}") from None
+    for number in frame_range(ann):
+        fr = etree.SubElement(root, "frame", number=str(number))
+        lst = etree.SubElement(fr, "objectlist")
+        for r in ann.records_at(number, Kind.SINGLE):
+            b = r.region_box()
+            obj = etree.SubElement(lst, "object", id=str(r.target_id))
+            xc, yc = b.centre
+            etree.SubElement(obj, "box", h=fmt_num(b.h), w=fmt_num(b.w), xc=fmt_num(xc),
+                             yc=fmt_num(yc))
+    return etree.tostring(root, xml_declaration=True, encoding="utf-8", pretty_print=True)
+
+
+def losses(ann: Annotation) -> list[str]:
+    """PETS holds single-target boxes only."""
+    out = []
+    groups = [r for r in ann.records if r.kind == Kind.GROUP]
+    if groups:
+        out.append(f"{len(groups)} group records and their memberships (PETS has single "
+                   "targets only)")
+    singles = [r for r in ann.records if r.kind == Kind.SINGLE]
+    if c := sum(1 for r in singles if r.box is None):
+        out.append(f"{c} records have no box: their box is derived from the ellipse/contour")
+    if c := sum(1 for r in singles if r.ellipse is not None or r.contour is not None
+                or r.mask_file):
+        out.append(f"ellipse/contour/mask geometry of {c} records")
+    if c := sum(1 for r in singles if r.parts):
+        out.append(f"head/feet/body points of {c} records")
+    if c := sum(1 for r in singles if r.occluded or r.occluded_regions or not r.visible):
+        out.append(f"occlusion/visibility flags of {c} records")
+    if c := sum(1 for r in singles if not r.keyframe or r.confidence is not None
+                or r.attributes or r.source.value != "manual"):
+        out.append(f"keyframe/source/confidence/attributes of {c} records")
+    if ann.events:
+        out.append(f"{len(ann.events)} events")
+    if any(t.label or t.attributes for t in ann.targets):
+        out.append("target labels and attributes")
+    if ann.sequence.width or ann.sequence.height or ann.sequence.fps:
+        out.append("image size and frame rate")
+    if ann.provenance is not None or ann.attributes:
+        out.append("provenance and annotation attributes")
+    return out
+
+
+def write(ann: Annotation, path: str | os.PathLike[str]) -> list[str]:
+    """Write the single-target boxes of ``ann`` as PETS 2009 XML, atomically; returns
+    :func:`losses`."""
+    atomic_write_bytes(path, to_bytes(ann))
+    return losses(ann)
