@@ -50,6 +50,7 @@ __all__ = [
     "software_versions",
     "input_checksums",
     "position_error_table",
+    "flatten_metrics",
 ]
 
 SUMMARY_KEYS = ("MOTA", "MOTP", "IDF1", "IDP", "IDR", "HOTA", "DetA", "AssA", "LocA",
@@ -343,10 +344,11 @@ def _fmt(value: object) -> str:
     return str(value)
 
 
-def _flatten(prefix: str, obj: object, out: dict[str, object]) -> None:
+def flatten_metrics(prefix: str, obj: object, out: dict[str, object]) -> None:
+    """Scalars of a nested mapping into ``out``, keys joined by dots."""
     if isinstance(obj, Mapping):
         for k, v in obj.items():
-            _flatten(f"{prefix}.{k}" if prefix else str(k), v, out)
+            flatten_metrics(f"{prefix}.{k}" if prefix else str(k), v, out)
     elif isinstance(obj, (int, float, str)) or obj is None:
         out[prefix] = obj
 
@@ -426,7 +428,7 @@ def render_comparison(runs: Sequence[RunSummary], *, title: str = "hmtt comparis
     flat = []
     for r in runs:
         d: dict[str, object] = {}
-        _flatten("", r.metrics, d)
+        flatten_metrics("", r.metrics, d)
         flat.append(d)
     keys = [k for k in SUMMARY_KEYS if any(k in d for d in flat)]
     extra = sorted({k for d in flat for k in d if k not in SUMMARY_KEYS
