@@ -1,0 +1,408 @@
+"""An annotation file on disk, edited safely: a lock, atomic saves, a journal, undo/redo.
+
+``GT.xml`` is edited through :class:`AnnotationStore`::
+
+    with AnnotationStore(path) as store:        # takes GT.xml.lock, recovers a crash
+        ann = store.annotation
+        store.commit(edits.swap(ann, 3, 4, 120), "swap 3 4 120")
+        store.undo()
+
+Files next to ``GT.xml``:
+
+* ``GT.xml.lock`` — created with ``O_CREAT | O_EXCL``, holding ``pid host``; the owner
+  also holds an ``flock`` on it, which the kernel releases when the owner dies. A lock
+  whose flock is free and whose pid (same host) is not a live process is *stale* and is
+  broken; any other lock raises :class:`~hmtt.errors.LockedError` naming the owner.
+* ``GT.xml.journal`` — see :mod:`hmtt.annotate.journal`.
+
+Every commit: (1) the new annotation is written to a temporary folder beside the file and
+read back (so the journal describes exactly what is on disk, whatever the format holds);
+(2) the journal entry is appended and fsynced; (3) the file is replaced atomically by
+:func:`hmtt._io.atomic_write_bytes` (temporary file, fsync, rename, directory fsync).
+A process killed at any moment leaves the old or the new valid file, and opening the
+store again repairs the journal (see the journal module for the cases).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import errno
+import hashlib
+import os
+import shutil
+import socket
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from hmtt._io import atomic_write_bytes, sha256_file
+from hmtt.annotate.codec import apply_diff, diff, invert_diff
+from hmtt.annotate.journal import JOURNAL_VERSION, Journal, undo_stacks
+from hmtt.annotations import Annotation
+from hmtt.errors import AnnotationError, LockedError
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not on Linux
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = ["FileLock", "AnnotationStore", "journal_path", "lock_path", "describe_entry"]
+
+_STARTING_GRACE_S = 10.0  # an empty lock younger than this is being created, not stale
+
+
+def journal_path(path: str | os.PathLike[str]) -> Path:
+    return Path(str(path) + ".journal")
+
+
+def lock_path(path: str | os.PathLike[str]) -> Path:
+    return Path(str(path) + ".lock")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class FileLock:
+    """Exclusive lock on an annotation file, as ``PATH.lock`` (see the module docstring)."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.target = Path(path)
+        self.path = lock_path(path)
+        self._fd: int | None = None
+        self._ino: int | None = None
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def acquire(self, timeout: float = 0.0) -> None:
+        """Take the lock, waiting up to ``timeout`` seconds for another owner; raises
+        :class:`LockedError` naming the owner."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                if self._break_stale():
+                    continue
+                if time.monotonic() >= deadline:
+                    raise LockedError(self._owner_message()) from None
+                time.sleep(0.05)
+                continue
+            except FileNotFoundError:
+                raise AnnotationError(f"{self.target}: its folder does not exist.") from None
+            if fcntl is not None:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
+            os.fsync(fd)
+            self._fd, self._ino = fd, os.fstat(fd).st_ino
+            return
+
+    def _read_owner(self) -> tuple[int | None, str | None]:
+        try:
+            text = self.path.read_text(errors="replace").split()
+        except FileNotFoundError:
+            return None, None
+        if len(text) >= 2 and text[0].isdigit():
+            return int(text[0]), text[1]
+        return None, None
+
+    def _owner_message(self) -> str:
+        pid, host = self._read_owner()
+        who = f"process {pid} on {host}" if pid is not None else "another process"
+        return (f"{self.target} is being edited by {who} (lock file {self.path}); wait for "
+                "it to finish, or delete the lock file if you are sure that process is gone.")
+
+    def _break_stale(self) -> bool:
+        """Remove a stale lock; True when the caller should retry creating it."""
+        try:
+            fd = os.open(self.path, os.O_RDWR)
+        except FileNotFoundError:
+            return True
+        try:
+            if fcntl is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError as exc:
+                    if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                        return False  # the owner is alive and holds it
+                    raise
+            try:
+                st = os.stat(self.path)
+            except FileNotFoundError:
+                return True
+            if st.st_ino != os.fstat(fd).st_ino:
+                return True  # replaced meanwhile: look again
+            pid, host = self._read_owner()
+            if pid is None:
+                if time.time() - st.st_mtime < _STARTING_GRACE_S:
+                    return False  # its owner is still writing it
+            elif host != socket.gethostname():
+                return False  # cannot tell whether a process on another host lives
+            elif fcntl is None and _pid_alive(pid):
+                return False
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.path)
+            return True
+        finally:
+            os.close(fd)
+
+    def release(self) -> None:
+        if self._fd is None:
+            return
+        try:
+            st = os.stat(self.path)
+            if st.st_ino == self._ino:
+                os.unlink(self.path)
+        except FileNotFoundError:
+            pass
+        finally:
+            os.close(self._fd)
+            self._fd = self._ino = None
+
+    def __enter__(self) -> "FileLock":
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def _load(path: Path, fmt: str) -> Annotation:
+    from hmtt.datasets.formats import load_annotation
+
+    return load_annotation(path, format=fmt)
+
+
+def _save(ann: Annotation, path: Path, fmt: str) -> list[str]:
+    from hmtt.datasets.formats import save_annotation
+
+    return list(save_annotation(ann, path, format=fmt) or [])
+
+
+def _detect(path: Path) -> str:
+    from hmtt.datasets.formats import detect_format
+
+    return detect_format(path)
+
+
+class AnnotationStore:
+    """An annotation file opened for editing (use as a context manager).
+
+    Parameters
+    ----------
+    path : path
+        The annotation file (any format :mod:`hmtt.datasets.formats` reads and writes).
+    format : str, optional
+        Its format; detected from the content when None, and kept when saving.
+    timeout : float
+        Seconds to wait for another editor's lock before :class:`LockedError`.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, format: str | None = None,
+                 timeout: float = 0.0) -> None:
+        self.path = Path(path)
+        self.format = format
+        self.timeout = timeout
+        self.lock = FileLock(self.path)
+        self.journal = Journal(journal_path(self.path))
+        self._ann: Annotation | None = None
+        self._digest: str | None = None
+        self.last_losses: list[str] = []
+        self.recovered: list[str] = []
+
+    # ------------------------------------------------------------------ lifecycle
+    @classmethod
+    def create(cls, path: str | os.PathLike[str], ann: Annotation, *, command: str,
+               format: str | None = None, overwrite: bool = False) -> "AnnotationStore":
+        """Write a new annotation file with a fresh journal (``init`` entry) and return
+        the store, open and locked."""
+        p = Path(path)
+        store = cls(p, format=format)
+        store.lock.acquire()
+        try:
+            if p.exists() and not overwrite:
+                raise AnnotationError(f"{p} exists; use --force to replace it.")
+            if store.format is None:
+                from hmtt.datasets.formats import _format_for_output
+
+                store.format = _format_for_output(p)
+            canonical, data, losses = store._serialise(ann)
+            digest = hashlib.sha256(data).hexdigest()
+            store.journal.rewrite([{"v": JOURNAL_VERSION, "n": 1, "op": "init",
+                                    "command": command, "t": _now(), "after": digest}])
+            atomic_write_bytes(p, data)
+            store._ann, store._digest, store.last_losses = canonical, digest, losses
+        except BaseException:
+            store.lock.release()
+            raise
+        return store
+
+    def open(self) -> "AnnotationStore":
+        """Take the lock, load the file and repair the journal after a crash."""
+        if not self.lock.held:
+            self.lock.acquire(self.timeout)
+        try:
+            if not self.path.is_file():
+                raise AnnotationError(f"{self.path}: no such annotation file (create one with "
+                                      "hmtt-annotate init).")
+            self._cleanup_pending()
+            if self.format is None:
+                self.format = _detect(self.path)
+            self._ann = _load(self.path, self.format)
+            self._digest = sha256_file(self.path)
+            self._recover()
+        except BaseException:
+            self.lock.release()
+            raise
+        return self
+
+    def close(self) -> None:
+        self.lock.release()
+
+    def __enter__(self) -> "AnnotationStore":
+        if self._ann is None:
+            self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def annotation(self) -> Annotation:
+        if self._ann is None:
+            raise AnnotationError(f"{self.path}: the store is not open.")
+        return self._ann
+
+    def entries(self) -> list[dict[str, Any]]:
+        return self.journal.read()[0]
+
+    def _cleanup_pending(self) -> None:
+        prefix = f".{self.path.name}."
+        for p in self.path.parent.glob(prefix + "*"):
+            # ours: .GT.xml.pending.XXXX folders; hmtt._io: .GT.xml.XXXX.tmp files
+            if p.name.startswith(prefix + "pending.") and p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            elif p.name.endswith(".tmp") and p.is_file():
+                with contextlib.suppress(OSError):
+                    p.unlink()
+
+    def _recover(self) -> None:
+        entries, torn = self.journal.read()
+        changed = torn
+        if torn:
+            self.recovered.append("dropped a journal line cut by a crash")
+        if entries and entries[-1].get("after") != self._digest \
+                and entries[-1].get("before") == self._digest:
+            dropped = entries.pop()
+            changed = True
+            self.recovered.append(f"dropped journal entry {dropped['n']} "
+                                  f"({dropped.get('command', dropped['op'])}): the file was "
+                                  "never replaced")
+        if changed:
+            self.journal.rewrite(entries)
+        if not entries:
+            self.journal.append({"v": JOURNAL_VERSION, "n": 1, "op": "base",
+                                 "command": f"open {self.path.name}", "t": _now(),
+                                 "after": self._digest})
+        elif entries[-1].get("after") != self._digest:
+            self.journal.append({"v": JOURNAL_VERSION, "n": entries[-1]["n"] + 1,
+                                 "op": "external", "command": "changed outside hmtt-annotate",
+                                 "t": _now(), "before": entries[-1].get("after"),
+                                 "after": self._digest})
+            self.recovered.append("the file changed outside the tool: undo stops here")
+
+    def _serialise(self, ann: Annotation) -> tuple[Annotation, bytes, list[str]]:
+        """Write ``ann`` in the store's format into a temporary folder beside the file and
+        read it back: ``(canonical annotation, bytes, losses)``."""
+        tmpdir = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.pending.",
+                                       dir=self.path.parent))
+        try:
+            tmp = tmpdir / self.path.name
+            losses = _save(ann, tmp, self.format)
+            data = tmp.read_bytes()
+            canonical = _load(tmp, self.format)
+        finally:
+            shutil.rmtree(tmpdir, ignore_errors=True)
+        return canonical, data, losses
+
+    # ------------------------------------------------------------------ editing
+    def commit(self, new: Annotation, command: str, *, op: str = "edit",
+               ref: int | None = None) -> Annotation:
+        """Save ``new`` as the next state (journalled, then atomically written); returns
+        the annotation as it reads back from the file."""
+        old = self.annotation
+        canonical, data, losses = self._serialise(new)
+        digest = hashlib.sha256(data).hexdigest()
+        entries = self.entries()
+        n = entries[-1]["n"] + 1 if entries else 1
+        entry: dict[str, Any] = {"v": JOURNAL_VERSION, "n": n, "op": op, "command": command,
+                                 "t": _now(), "before": self._digest, "after": digest}
+        if op == "edit":
+            entry["diff"] = diff(old, canonical)
+        else:
+            entry["ref"] = ref
+        self.journal.append(entry)   # (2) journalled first ...
+        atomic_write_bytes(self.path, data)  # (3) ... then the file is replaced
+        self._ann, self._digest, self.last_losses = canonical, digest, losses
+        return canonical
+
+    def edit(self, fn: Callable[[Annotation], Annotation], command: str) -> Annotation:
+        """Apply a pure edit ``fn`` and commit it under the text ``command``."""
+        return self.commit(fn(self.annotation), command)
+
+    def undo(self, steps: int = 1) -> list[dict[str, Any]]:
+        """Undo the last ``steps`` edits; returns the entries undone."""
+        return [self._step(undo=True) for _ in range(steps)]
+
+    def redo(self, steps: int = 1) -> list[dict[str, Any]]:
+        """Redo the last ``steps`` undone edits; returns the entries redone."""
+        return [self._step(undo=False) for _ in range(steps)]
+
+    def _step(self, *, undo: bool) -> dict[str, Any]:
+        entries = self.entries()
+        done, undone = undo_stacks(entries)
+        stack = done if undo else undone
+        if not stack:
+            last_barrier = next((e for e in reversed(entries)
+                                 if e["op"] in ("init", "base", "external")), None)
+            why = "" if last_barrier is None else (
+                f" (the journal starts over at entry {last_barrier['n']}: "
+                f"{last_barrier.get('command', last_barrier['op'])})")
+            raise AnnotationError(f"{self.path}: nothing to {'undo' if undo else 'redo'}{why}.")
+        k = stack[-1]
+        target = next(e for e in entries if e["n"] == k)
+        d = invert_diff(target["diff"]) if undo else target["diff"]
+        try:
+            new = apply_diff(self.annotation, d)
+        except AnnotationError as exc:
+            raise AnnotationError(f"{self.path}: cannot {'undo' if undo else 'redo'} entry {k}: "
+                                  f"{exc}") from None
+        self.commit(new, target["command"], op="undo" if undo else "redo", ref=k)
+        return target
+
+
+def describe_entry(e: dict[str, Any]) -> str:
+    """One line of ``hmtt-annotate log``."""
+    op = e["op"]
+    cmd = e.get("command", "")
+    if op in ("undo", "redo"):
+        return f"{e['n']:>4}  {op:<8} entry {e['ref']}: {cmd}"
+    first = cmd.splitlines()[0] if cmd else ""
+    more = f" (+{len(cmd.splitlines()) - 1} lines)" if cmd.count("\n") else ""
+    return f"{e['n']:>4}  {op:<8} {first}{more}"
+

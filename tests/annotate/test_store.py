@@ -1,0 +1,135 @@
+"""Annotation store: lock, journal, undo/redo, crash recovery (hmtt XML files)."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+
+import pytest
+
+from hmtt.annotate import edits
+from hmtt.annotate.codec import annotation_from_json, annotation_to_json, apply_diff, diff, invert_diff
+from hmtt.annotate.journal import Journal, undo_stacks
+from hmtt.annotate.store import AnnotationStore, FileLock, journal_path, lock_path
+from hmtt.datasets.formats import load_annotation
+from hmtt.errors import AnnotationError, LockedError
+from hmtt.geometry import Box
+
+
+def test_json_codec_and_diff_roundtrip(small):
+    a2 = edits.set_part(edits.set_occluded(small, 1, (2, 3), regions=[
+        __import__("hmtt.geometry", fromlist=["Polygon"]).Polygon(((0, 0), (1, 0), (1, 1)))]),
+        1, 2, "head", 1.5, 2.25)
+    a2 = edits.set_attribute(edits.swap(a2, 1, 2, 5), "k", "v", target_id=2)
+    assert annotation_from_json(json.loads(json.dumps(annotation_to_json(a2)))) == a2
+    d = json.loads(json.dumps(diff(small, a2)))
+    assert apply_diff(small, d) == a2
+    assert apply_diff(a2, invert_diff(d)) == small
+    with pytest.raises(AnnotationError, match="does not match"):
+        apply_diff(small, invert_diff(d))
+
+
+def test_commit_undo_redo_log(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init test") as st:
+        st.commit(edits.swap(st.annotation, 1, 2, 6), "swap 1 2 6")
+        st.commit(edits.relabel(st.annotation, 2, "kid"), "relabel 2 kid")
+        assert load_annotation(gt).target(2).label == "kid"
+        st.undo()
+        assert load_annotation(gt) == edits.swap(small, 1, 2, 6)
+        st.undo()
+        assert load_annotation(gt) == small
+        with pytest.raises(AnnotationError, match="nothing to undo .*entry 1: init test"):
+            st.undo()
+        st.redo()
+        assert load_annotation(gt) == edits.swap(small, 1, 2, 6)
+        st.commit(edits.delete_records(st.annotation, 1, (0, 0)), "delete 1 0")
+        with pytest.raises(AnnotationError, match="nothing to redo"):
+            st.redo()                     # a new edit clears the redo stack
+    entries = Journal(journal_path(gt)).read()[0]
+    assert [(e["op"], e.get("ref")) for e in entries] == [
+        ("init", None), ("edit", None), ("edit", None), ("undo", 3), ("undo", 2), ("redo", 2),
+        ("edit", None)]
+    assert undo_stacks(entries) == ([2, 7], [])
+    # every entry's after digest chains into the next entry's before digest
+    for a, b in zip(entries, entries[1:]):
+        assert a["after"] == b["before"]
+    assert not lock_path(gt).exists()
+
+
+def test_lock_excludes_a_second_editor_and_breaks_stale_locks(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    AnnotationStore.create(gt, small, command="init").close()
+    with AnnotationStore(gt):
+        with pytest.raises(LockedError, match=f"process {os.getpid()} on"):
+            AnnotationStore(gt).open()
+    # a lock left by a dead process (same host) is stale
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    lock_path(gt).write_text(f"{dead} {socket.gethostname()}\n")
+    with AnnotationStore(gt) as st:
+        assert st.annotation == small
+    # a lock held by a live process in another interpreter is respected
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from hmtt.annotate.store import FileLock; "
+        f"l = FileLock({str(gt)!r}); l.acquire(); print('ok', flush=True); time.sleep(30)")],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "ok"
+        with pytest.raises(LockedError, match=f"process {holder.pid}"):
+            FileLock(gt).acquire(timeout=0.2)
+    finally:
+        holder.kill()
+        holder.wait()
+        holder.stdout.close()
+    lock = FileLock(gt)
+    lock.acquire()  # its flock died with it: stale, broken
+    assert lock_path(gt).read_text().split()[0] == str(os.getpid())
+    lock.release()
+
+
+def test_recovery_after_a_crash_between_journal_and_file(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        st.commit(edits.relabel(st.annotation, 1, "a"), "relabel 1 a")
+    j = Journal(journal_path(gt))
+    entries, _ = j.read()
+    # simulate: a journal entry written, the file never replaced
+    ghost = dict(entries[-1], n=3, before=entries[-1]["after"], after="0" * 64,
+                 command="relabel 1 b")
+    j.append(ghost)
+    # and a torn line after it
+    with open(journal_path(gt), "ab") as fh:
+        fh.write(b'{"v":1,"n":4,"op":"ed')
+    with AnnotationStore(gt) as st:
+        assert st.annotation.target(1).label == "a"
+        assert len(st.recovered) == 2
+        assert [e["n"] for e in st.entries()] == [1, 2]
+        st.undo()
+        assert st.annotation == small
+
+
+def test_external_change_is_a_barrier(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        st.commit(edits.relabel(st.annotation, 1, "a"), "relabel 1 a")
+    from hmtt.datasets.formats import save_annotation
+    save_annotation(edits.relabel(small, 1, "z"), gt)
+    with AnnotationStore(gt) as st:
+        assert st.entries()[-1]["op"] == "external"
+        with pytest.raises(AnnotationError, match="nothing to undo"):
+            st.undo()
+
+
+def test_corrupt_journal_middle_line_is_reported(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        st.commit(edits.relabel(st.annotation, 1, "a"), "relabel 1 a")
+    lines = journal_path(gt).read_bytes().split(b"\n")
+    journal_path(gt).write_bytes(b"\n".join([b"garbage"] + lines[1:]))
+    with pytest.raises(AnnotationError, match="line 1: corrupt journal entry"):
+        AnnotationStore(gt).open()
+    assert not lock_path(gt).exists()  # a failed open releases the lock
