@@ -19,14 +19,17 @@ __all__ = ["random_case", "case_arrays"]
 def case_arrays(rng: np.random.Generator, *, n_frames: int = 60, n_targets: int = 6,
                 width: int = 640, height: int = 480, noise: float = 0.08,
                 p_drop: float = 0.1, p_fp: float = 0.3, n_swaps: int = 2,
-                n_handovers: int = 2) -> tuple[np.ndarray, np.ndarray]:
+                n_handovers: int = 2, persistent: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Random case as two ``(N, 6)`` float arrays of rows ``frame, id, x, y, w, h``
-    (ground truth, result). Frames start at 1; ids at 1 (results: other numbers)."""
+    (ground truth, result). Frames start at 1; ids at 1 (results: other numbers).
+    ``persistent``: every target is present in every frame (the benchmark's case)."""
     gt_rows = []
     for tid in range(1, n_targets + 1):
-        start = int(rng.integers(1, max(2, n_frames - 5)))
-        length = int(rng.integers(5, n_frames + 1))
-        end = min(n_frames, start + length)
+        if persistent:
+            start, end = 1, n_frames
+        else:
+            start = int(rng.integers(1, max(2, n_frames - 5)))
+            end = min(n_frames, start + int(rng.integers(5, n_frames + 1)))
         w0, h0 = rng.uniform(30, 90), rng.uniform(80, 200)
         x, y = rng.uniform(0, width - w0), rng.uniform(0, height - h0)
         vx, vy = rng.normal(0, 4), rng.normal(0, 2)
@@ -35,6 +38,10 @@ def case_arrays(rng: np.random.Generator, *, n_frames: int = 60, n_targets: int 
             gt_rows.append((f, tid, x, y, w0 * s, h0 * s))
             x += vx + rng.normal(0, 1)
             y += vy + rng.normal(0, 1)
+            if not 0 <= x <= width - w0:  # bounce off the image border
+                vx, x = -vx, min(max(x, 0.0), width - w0)
+            if not 0 <= y <= height - h0:
+                vy, y = -vy, min(max(y, 0.0), height - h0)
     gt = np.array(gt_rows, float)
     # result identities: 100 + gt id, with swaps and hand-overs
     pid = gt[:, 1] + 100
