@@ -24,7 +24,7 @@ import warnings
 from pathlib import Path
 
 from hmtt.cli._common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, add_common, make_parser, print_json, run
-from hmtt.errors import FrameReadError, HmttError
+from hmtt.errors import ConfigError, FrameReadError
 
 __all__ = ["main", "build_parser"]
 
@@ -97,9 +97,7 @@ def _generate(args: argparse.Namespace, scenario: str):
         kwargs["n_frames"] = args.frames
     try:
         return synth.generate(scenario, **kwargs)
-    except HmttError:
-        raise
-    except ValueError as exc:  # the generator's own parameter checks (size, frame count)
+    except ConfigError as exc:  # the generator's own parameter checks (size, frame count)
         raise _BadParameter(str(exc)) from exc
 
 
@@ -159,6 +157,10 @@ def _verify(seq, quiet: bool) -> list[dict]:
                 reason = reason[len(where):]
             bad.append({"index": index, "number": seq.first_frame + index,
                         "file": exc.path, "error": reason})
+    truncation = getattr(seq, "truncation", None)  # a video cut short of its declared length
+    if truncation:
+        bad.append({"index": seq.n_frames, "number": seq.first_frame + seq.n_frames,
+                    "file": str(getattr(seq, "path", seq.name)), "error": truncation})
     return bad
 
 

@@ -73,7 +73,8 @@ _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PNG_IEND = b"\x00\x00\x00\x00IEND\xaeB`\x82"
 _DIGITS = re.compile(r"(\d+)")
 _FORWARD_DECODE_MAX = 16  # a short forward jump decodes on rather than seeking
-_SEEK_PROBES = (2, 30, 150, 300)  # frames compared between seeking and decoding
+_SEEK_PROBES = (2, 30, 150, 300)
+_COUNT_TOLERANCE = 1  # containers estimating the count from duration x fps are often 1 off  # frames compared between seeking and decoding
 
 
 class CorruptFrameWarning(UserWarning):
@@ -494,6 +495,15 @@ class ImageFolderSequence(_Substituting, Sequence):
 
 
 # ---------------------------------------------------------------------- videos
+class _Decoder:
+    """An open ``cv2.VideoCapture`` and the index its next read returns."""
+
+    __slots__ = ("cap", "next", "used")
+
+    def __init__(self, cap: cv2.VideoCapture, next_index: int) -> None:
+        self.cap, self.next, self.used = cap, next_index, 0
+
+
 class VideoSequence(_Substituting, Sequence):
     """A video file decoded by OpenCV (``cv2.VideoCapture``).
 
@@ -502,10 +512,14 @@ class VideoSequence(_Substituting, Sequence):
     Container metadata is checked before it is trusted: the frame count is verified by
     seeking to the claimed last frame (a grab there must succeed and the next must fail);
     when that fails (MPEG program streams often claim a wrong count) one pass grabs every
-    frame to count them. Random access seeks (``CAP_PROP_POS_FRAMES``) when seeking was found
+    frame to count them; ``n_frames`` is then the number of frames that decode, and when that
+    is more than one short of the container's count the file is reported as truncated
+    (``truncation``, a :class:`CorruptFrameWarning`, and a failure of
+    ``hmtt-data info --verify``). Random access seeks (``CAP_PROP_POS_FRAMES``) when seeking was found
     frame-accurate (a probe frame reached by seeking equals the one reached by decoding);
-    otherwise it decodes forward from the current decoder position, or from the start after
-    a backward jump. Sequential reads never seek. Recently decoded frames are kept in an LRU
+    otherwise it decodes forward from the nearest earlier position among up to
+    ``max_decoders`` open decoders (restarting the least recently used one from frame 0 when
+    all are past the target). Sequential reads never seek. Recently decoded frames are kept in an LRU
     cache of ``cache_mb`` MiB.
 
     Parameters
@@ -521,12 +535,15 @@ class VideoSequence(_Substituting, Sequence):
     verify : {"auto", "always", "never"}
         Counting pass: when the container's count fails the check, always, or never.
     cache_mb : float
-        Size of the decoded-frame cache in MiB.
+        Size of the decoded-frame cache in MiB (0 disables it).
+    max_decoders : int
+        Decoders kept open at different positions when the video cannot seek, so that
+        random access decodes forward from the nearest earlier one.
     """
 
     def __init__(self, path: str | os.PathLike[str], *, skip_corrupt: bool = False,
                  name: str | None = None, first_frame: int = 0, verify: str = "auto",
-                 cache_mb: float = 64.0) -> None:
+                 cache_mb: float = 64.0, max_decoders: int = 4) -> None:
         self.path = Path(path)
         if verify not in ("auto", "always", "never"):
             raise ValueError(f"verify must be 'auto', 'always' or 'never'. Got {verify!r}.")
@@ -547,10 +564,13 @@ class VideoSequence(_Substituting, Sequence):
                                 "first frame")
         self.height, self.width = int(bgr.shape[0]), int(bgr.shape[1])
         self._frame_bytes = max(1, bgr.nbytes)
-        self._cap: cv2.VideoCapture | None = cap
-        self._next = 1  # index the next cap.read() returns
+        if not (isinstance(max_decoders, int) and max_decoders >= 1):
+            raise ValueError(f"max_decoders must be an int >= 1. Got {max_decoders!r}.")
+        self.max_decoders = max_decoders
+        self._decoders: list[_Decoder] = [_Decoder(cap, 1)]  # next read returns frame 1
+        self._clock = 0
         self._cache: collections.OrderedDict[int, Frame] = collections.OrderedDict()
-        self._cache_max = max(2, int(cache_mb * 2**20 // self._frame_bytes))
+        self._cache_max = max(0, int(cache_mb * 2**20 // self._frame_bytes))
         self.count_verified = False
         n = self.container_frames
         if verify == "always" or (verify == "auto" and not self._count_checks_out(n)):
@@ -561,6 +581,12 @@ class VideoSequence(_Substituting, Sequence):
         if n <= 0:
             raise SequenceError(f"{self.path}: no decodable frame")
         self.n_frames = n
+        self.truncation: str | None = None
+        if self.count_verified and self.container_frames > n + _COUNT_TOLERANCE:
+            # Fewer frames decode than the container announces: most likely a cut file.
+            self.truncation = (f"the container announces {self.container_frames} frames but "
+                               f"decoding stops after {n}: the file looks truncated")
+            _warn(f"{self.path}: {self.truncation}", CorruptFrameWarning)
         self.seekable = self._seek_is_accurate(probe)
 
     # -------------------------------------------------------------- opening and checks
@@ -635,18 +661,42 @@ class VideoSequence(_Substituting, Sequence):
     def _path_of(self, index: int) -> str | None:
         return str(self.path)
 
-    def _reset(self, index: int) -> None:
-        """Place the decoder so the next read returns frame ``index``."""
-        if self.seekable and index > 0:
-            if self._cap is None:
-                self._cap = self._open()
-            if self._cap.set(cv2.CAP_PROP_POS_FRAMES, index):
-                self._next = index
-                return
-        if self._cap is not None:
-            self._cap.release()
-        self._cap = self._open()
-        self._next = 0
+    def _decoder_for(self, index: int) -> _Decoder:
+        """The decoder to read frame ``index`` with, positioned at or before it.
+
+        Sequential reads reuse the decoder that stopped just before ``index``. Otherwise a
+        frame-accurate video seeks (short forward jumps decode on); a video that cannot seek
+        uses the pooled decoder nearest *before* ``index`` and decodes forward from there,
+        or (re)starts a decoder at frame 0.
+        """
+        pool = self._decoders
+        before = [d for d in pool if d.next <= index]
+        best = max(before, key=lambda d: d.next) if before else None
+        if best is not None and (index - best.next <= _FORWARD_DECODE_MAX or not self.seekable):
+            return best
+        if self.seekable:
+            d = max(pool, key=lambda d: d.used) if pool else None
+            if d is None:
+                d = _Decoder(self._open(), 0)
+                pool.append(d)
+            if index > 0 and d.cap.set(cv2.CAP_PROP_POS_FRAMES, index):
+                d.next = index
+                return d
+            d.cap.release()
+            d.cap, d.next = self._open(), 0
+            return d
+        if len(pool) < self.max_decoders:
+            d = _Decoder(self._open(), 0)
+            pool.append(d)
+            return d
+        d = min(pool, key=lambda d: d.used)  # least recently used restarts from the beginning
+        d.cap.release()
+        d.cap, d.next = self._open(), 0
+        return d
+
+    def _drop(self, d: _Decoder) -> None:
+        d.cap.release()
+        self._decoders.remove(d)
 
     def decode(self, index: int) -> Frame:
         """Decode frame ``index`` strictly (never substitutes)."""
@@ -654,48 +704,46 @@ class VideoSequence(_Substituting, Sequence):
         if cached is not None:
             self._cache.move_to_end(index)
             return cached
-        if self._cap is None or self._next != index:
-            ahead = index - self._next if self._cap is not None else -1
-            if ahead < 0 or (self.seekable and ahead > _FORWARD_DECODE_MAX):
-                self._reset(index)
-            while self._next < index:  # decode forward from the nearest earlier position
-                if not self._cap.grab():
-                    stopped = self._next
-                    self.close()
-                    raise FrameReadError(f"the decoder stopped at frame {stopped} before "
-                                         "reaching this frame", index=index, path=str(self.path))
-                self._next += 1
-        ok, bgr = self._cap.read()
+        d = self._decoder_for(index)
+        self._clock += 1
+        d.used = self._clock
+        while d.next < index:  # decode forward from the nearest earlier position
+            if not d.cap.grab():
+                stopped = d.next
+                self._drop(d)
+                raise FrameReadError(f"the decoder stopped at frame {stopped} before "
+                                     "reaching this frame", index=index, path=str(self.path))
+            d.next += 1
+        ok, bgr = d.cap.read()
         if not ok or bgr is None:
-            self._cap.release()
-            self._cap = None
+            self._drop(d)
             raise FrameReadError("OpenCV cannot decode this frame", index=index,
                                  path=str(self.path))
-        self._next = index + 1
+        d.next = index + 1
         if bgr.shape[:2] != (self.height, self.width):
             raise FrameReadError(f"size {bgr.shape[1]}x{bgr.shape[0]} differs from the first "
                                  f"frame's {self.width}x{self.height}", index=index,
                                  path=str(self.path))
         frame = Frame(index=index, number=self.first_frame + index,
                       image=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), source=str(self.path))
-        self._cache[index] = frame
-        if len(self._cache) > self._cache_max:
-            self._cache.popitem(last=False)
+        if self._cache_max:
+            self._cache[index] = frame
+            if len(self._cache) > self._cache_max:
+                self._cache.popitem(last=False)
         return frame
 
     def _read(self, index: int) -> Frame:
         return self._read_substituting(index)
 
     def close(self) -> None:
-        """Release the decoder (it is reopened on the next read)."""
-        if self._cap is not None:
-            self._cap.release()
-            self._cap = None
+        """Release the decoders (they are reopened on the next read)."""
+        for d in self._decoders:
+            d.cap.release()
+        self._decoders.clear()
 
     def __del__(self) -> None:
-        cap = getattr(self, "_cap", None)
-        if cap is not None:
-            cap.release()
+        for d in getattr(self, "_decoders", ()):
+            d.cap.release()
 
 
 # ---------------------------------------------------------------------- MOTChallenge

@@ -107,6 +107,23 @@ def test_verify_reports_truncated_and_missing(capsys, tmp_path, shared_data):
     assert "EnterExitCrossingPaths1front0001.jpg" in err
 
 
+def test_verify_truncated_video(capsys, tmp_path):
+    path = tmp_path / "clip.avi"
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (32, 24))
+    for i in range(20):
+        w.write(np.full((24, 32, 3), 10 * i, np.uint8))
+    w.release()
+    code, out, _ = _run(capsys, ["info", str(path), "--json", "--verify", "-q"])
+    assert code == 0 and json.loads(out)["frames"] == 20
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) * 6 // 10])
+    code, out, err = _run(capsys, ["info", str(path), "--json", "--verify", "-q"])
+    info = json.loads(out)
+    assert code == 1 and info["frames"] < 20
+    assert info["bad_frames"][0]["index"] == info["frames"]
+    assert "truncated" in info["bad_frames"][0]["error"] and str(path) in err
+
+
 def test_verify_clean_folder(capsys, tmp_path):
     d = _pngs(tmp_path, 3)
     code, out, _ = _run(capsys, ["info", str(d), "--json", "--verify", "-q"])
@@ -154,6 +171,20 @@ def test_synth_writes_and_reopens(capsys, synth, tmp_path):
     info = json.loads(out)
     assert (info["frames"], info["width"], info["height"]) == (6, 384, 288)
     assert info["first_frame"] == summary["first_frame"]
+    # the written folder reopens as the same scene: lossless frames, same ground truth
+    from hmtt.datasets import open_sequence
+
+    folder = open_sequence(out_dir)
+    scene = synth.generate("groups", seed=2, n_frames=6)
+    np.testing.assert_array_equal(folder[5].image, scene[5].image)
+    assert folder.fps == scene.fps
+    assert folder.ground_truth().stats() == scene.ground_truth().stats()
+
+
+def test_synth_bad_size_is_usage_error(capsys, synth, tmp_path):
+    code, _, err = _run(capsys, ["synth", "groups", "--out", str(tmp_path / "o"),
+                                 "--size", "2x2", "--quiet"])
+    assert code == 2 and "size" in err
 
 
 def test_demo(capsys, synth, tmp_path):

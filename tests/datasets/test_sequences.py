@@ -358,15 +358,41 @@ def test_small_video(tmp_path):
         assert fresh[i].number == i
 
 
-def test_video_forced_sequential_equals_seeking(tmp_path):
+@pytest.mark.parametrize("max_decoders", [1, 2, 4])
+def test_video_forced_sequential_equals_seeking(tmp_path, max_decoders):
     path = tmp_path / "clip.avi"
     _write_video(path, 12)
     seek = VideoSequence(path, cache_mb=0)
-    seq = VideoSequence(path, cache_mb=0, verify="always")
+    assert seek.seekable
+    seq = VideoSequence(path, cache_mb=0, verify="always", max_decoders=max_decoders)
     seq.seekable = False  # exercise the decode-forward fallback
     assert seq.count_verified and seq.n_frames == 12
-    for i in (9, 2, 11, 4, 5):
+    for i in (9, 2, 11, 4, 5, 0, 10, 3):
         np.testing.assert_array_equal(seq[i].image, seek[i].image)
+        assert seq[i].number == i
+    assert len(seq._decoders) <= max_decoders
+
+
+def test_truncated_video_reported(tmp_path):
+    path = tmp_path / "clip.avi"
+    written = _write_video(path, 20)
+    cut = tmp_path / "cut.avi"
+    data = path.read_bytes()
+    cut.write_bytes(data[: len(data) * 6 // 10])
+    with pytest.warns(CorruptFrameWarning, match="announces 20 frames"):
+        seq = VideoSequence(cut)
+    assert seq.count_verified and 0 < seq.n_frames < 20 and seq.truncation
+    last = seq[seq.n_frames - 1].image.astype(int)
+    errs = [np.abs(last - w).mean() for w in written]
+    assert int(np.argmin(errs)) == seq.n_frames - 1  # what decodes is numbered right
+    trusting = VideoSequence(cut, verify="never")  # believes the container: 20 frames
+    assert trusting.n_frames == 20
+    with pytest.raises(FrameReadError, match="cannot decode") as err:
+        trusting.decode(seq.n_frames)
+    assert err.value.index == seq.n_frames and err.value.path == str(cut)
+    with pytest.warns(CorruptFrameWarning, match=f"replaced by frame index {seq.n_frames - 1}"):
+        lenient = VideoSequence(cut, verify="never", skip_corrupt=True)
+        np.testing.assert_array_equal(lenient[seq.n_frames].image, seq[seq.n_frames - 1].image)
 
 
 def test_video_errors(tmp_path):
@@ -378,6 +404,10 @@ def test_video_errors(tmp_path):
         VideoSequence(bad)
     with pytest.raises(ValueError, match="verify"):
         VideoSequence(bad, verify="sometimes")
+    good = tmp_path / "good.avi"
+    _write_video(good, 3)
+    with pytest.raises(ValueError, match="max_decoders"):
+        VideoSequence(good, max_decoders=0)
 
 
 def test_caviar_video(shared_data):
