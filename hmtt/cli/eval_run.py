@@ -31,12 +31,13 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from hmtt._io import atomic_write_text
-from hmtt.annotations import Annotation, Kind
+from hmtt.annotations import Annotation
 from hmtt.cli._common import add_common, print_json
-from hmtt.errors import EvaluationError, HmttError
+from hmtt.errors import HmttError
 
 __all__ = ["register", "available_trackers", "evaluate_run", "RunOutputs", "compare_runs",
-           "identity_tracks", "frame_count_series", "matched_errors", "DEMO_SEQUENCE"]
+           "target_errors", "identity_tracks", "frame_count_series", "event_pairs",
+           "thesis_tables", "DEMO_SEQUENCE"]
 
 DEMO_SEQUENCE = "synth:groups"
 """The built-in synthetic scene ``hmtt-eval demo`` runs on."""
@@ -96,79 +97,134 @@ def _run_tracker(name: str, sequence, *, quiet: bool) -> TrackerRun:
 
 
 # --------------------------------------------------------------------------- report inputs
+# Conversions from hmtt.evaluate.Scores (matching, CLEAR, identity, HOTA, thesis measures,
+# all computed there) to the plain tables of hmtt.reports.html.ReportData.
 
-def identity_tracks(fd, clear) -> list:
-    """Identity-timeline rows from the CLEAR matching: for each ground-truth identity, its
-    annotated frames and the result id matched at each (-1 where missed).
+_TRAJECTORY_LABELS = {
+    "targets": "targets (ground truth)",
+    "gt_groups": "groups (ground truth)",
+    "llt": "low-level tracks (#LLT)",
+    "hlt_targets": "high-level trackers for targets (#HLT)",
+    "hlt_groups": "high-level trackers for groups (#HLT groups)",
+    "result_tracks": "result tracks scored",
+    "temporarily_broken_ids": "temporarily broken IDs",
+    "permanently_broken_ids": "permanently broken IDs",
+    "id_blips": "identity blips (shorter than a break)",
+    "false_positive_tracks": "false positive tracks",
+    "false_negative_tracks": "false negative tracks",
+    "false_positive_track_rate": "false positive track rate (Senior et al.)",
+    "false_negative_track_rate": "false negative track rate (Senior et al.)",
+    "detection_lag_mean": "detection lag, mean (frames; Senior et al.)",
+    "detection_lag_max": "detection lag, max (frames)",
+    "track_incompleteness_mean": "track incompleteness, mean (Senior et al.)",
+    "id_broken_rate": "ID-broken rate (Zhao & Nevatia)",
+    "detection_rate": "detection rate (Zhao & Nevatia)",
+    "false_alarms_per_frame": "false alarms per frame (Zhao & Nevatia)",
+}
+_MAX_EVENT_ROWS = 300  # event pairs listed in the report (all are in metrics.json)
 
-    Parameters
-    ----------
-    fd : hmtt.evaluate.FrameData
-    clear : hmtt.evaluate.clear.ClearResult
-    """
+
+def target_errors(scores) -> list:
+    """:class:`~hmtt.reports.recording.TargetErrors` (x, y, major, minor) from the scores'
+    error series (Fig. 6.21)."""
+    from hmtt.reports.recording import ERROR_MEASURES, TargetErrors
+
+    kind = scores.config.kind
+    return [TargetErrors(s.target_id, s.frames, {m: s.values[m] for m in ERROR_MEASURES
+                                                 if m in s.values}, kind)
+            for s in scores.thesis.errors]
+
+
+def identity_tracks(scores) -> list:
+    """Identity-timeline rows from the scores' CLEAR matching."""
     from hmtt.reports.html import IdentityTrack
 
-    n_gt = len(fd.gt_labels)
-    matched = np.full((n_gt, len(fd.frames)), -1, np.int64)
-    if len(clear.match_slot):
-        matched[clear.match_gt, clear.match_slot] = fd.pred_labels[clear.match_pred]
-    slot_of = np.searchsorted(fd.frames, fd.gt_frame)
-    out = []
-    for k in range(n_gt):
-        sel = fd.gt_index == k
-        slots = slot_of[sel]
-        out.append(IdentityTrack(int(fd.gt_labels[k]), fd.frames[slots], matched[k, slots],
-                                 _kind_of(fd.gt_records)))
-    return out
+    kind = scores.config.kind
+    return [IdentityTrack(tid, frames, rids, kind)
+            for tid, frames, rids in scores.identity_timeline()]
 
 
-def _kind_of(records) -> Kind:
-    return records[0].kind if records else Kind.SINGLE
+def frame_count_series(scores) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Per-frame counts (records, matches, misses, false positives, switches)."""
+    rows = scores.per_frame_rows()
+    frames = np.array([r["frame"] for r in rows], np.int64)
+    names = {"gt": "ground truth", "pred": "result", "matches": "matches", "misses": "misses",
+             "false_positives": "false positives", "switches": "identity switches"}
+    return frames, {label: np.array([r[k] for r in rows], float) for k, label in names.items()}
 
 
-def frame_count_series(fd, clear) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Per-frame counts over the scored frames: ground-truth and result records, matches,
-    false positives, misses and identity switches (CLEAR)."""
-    f = len(fd.frames)
-    n_gt = np.diff(fd.gt_start).astype(float)
-    n_pred = np.diff(fd.pred_start).astype(float)
-    matches = np.bincount(clear.match_slot, minlength=f).astype(float)
-    switches = np.bincount(clear.match_slot[clear.match_switch.astype(bool)],
-                           minlength=f).astype(float) if len(clear.match_slot) else np.zeros(f)
-    return fd.frames, {"ground truth": n_gt, "result": n_pred, "matches": matches,
-                       "false positives": n_pred - matches, "misses": n_gt - matches,
-                       "identity switches": switches}
+def event_pairs(scores) -> list:
+    """Event-timeline rows (Table 6.5 pairing) from the scores."""
+    from hmtt.reports.html import EventPair
+
+    return [EventPair(p.kind, p.gt_frame, p.result_frame, tuple(p.gt_targets or p.result_targets))
+            for p in scores.thesis.events.pairs]
 
 
-def matched_errors(fd, clear) -> list:
-    """Signed position and size errors (result − ground truth, pixels) of every CLEAR
-    match, per ground-truth target (Fig. 6.21): centre x/y and major/minor axes of the
-    records' ellipses (derived from boxes where a record has none)."""
-    from hmtt.reports.recording import TargetErrors
+def _mean_std(cell: Mapping | None) -> str | None:
+    if not isinstance(cell, Mapping) or cell.get("mean") is None:
+        return None
+    return f"{cell['mean']:.2f} ± {cell['std']:.2f}"
 
-    if not len(clear.match_slot):
-        return []
+
+def thesis_tables(scores) -> list:
+    """Tables 6.4 (position and size error), 6.6 (trajectory measures, overall and per
+    target) and 6.5 (events by kind, then every pair)."""
+    from hmtt.reports.html import Table
+
+    t = scores.thesis
+    pos, size = t.position_error, t.size_error
     rows = []
-    for s, g, p in zip(clear.match_slot.tolist(), clear.match_gt.tolist(),
-                       clear.match_pred.tolist()):
-        a0, a1 = fd.gt_start[s], fd.gt_start[s + 1]
-        b0, b1 = fd.pred_start[s], fd.pred_start[s + 1]
-        gi = a0 + int(np.flatnonzero(fd.gt_index[a0:a1] == g)[0])
-        pi = b0 + int(np.flatnonzero(fd.pred_index[b0:b1] == p)[0])
-        ge = fd.gt_records[gi].region_ellipse()
-        pe = fd.pred_records[pi].region_ellipse()
-        rows.append((g, int(fd.frames[s]), pe.cx - ge.cx, pe.cy - ge.cy, pe.major - ge.major,
-                     pe.minor - ge.minor))
-    arr = np.array(rows, dtype=float)
-    kind = _kind_of(fd.gt_records)
-    out = []
-    for g in np.unique(arr[:, 0]).astype(int):
-        sub = arr[arr[:, 0] == g]
-        sub = sub[np.argsort(sub[:, 1])]
-        out.append(TargetErrors(int(fd.gt_labels[g]), sub[:, 1].astype(np.int64),
-                                {"x": sub[:, 2], "y": sub[:, 3], "major": sub[:, 4],
-                                 "minor": sub[:, 5]}, kind))
-    return out
+    for tid in pos.get("per_target", {}):
+        p, s = pos["per_target"][tid], size["per_target"].get(tid, {})
+        n = (p.get("x") or {}).get("n")
+        rows.append((tid, n, _mean_std(p.get("x")), _mean_std(p.get("y")),
+                     _mean_std(s.get("major")), _mean_std(s.get("minor")),
+                     _mean_std(p.get("distance")), _mean_std(s.get("area"))))
+    po, so = pos.get("overall", {}), size.get("overall", {})
+    rows.append(("all", (po.get("x") or {}).get("n"), _mean_std(po.get("x")),
+                 _mean_std(po.get("y")), _mean_std(so.get("major")), _mean_std(so.get("minor")),
+                 _mean_std(po.get("distance")), _mean_std(so.get("area"))))
+    tables = [Table(
+        "Table 6.4: position and size error",
+        ("target", "matched frames", "x (px)", "y (px)", "major axis (px)", "minor axis (px)",
+         "centroid distance (px)", "box area (px²)"), tuple(rows),
+        note=f"mean ± standard deviation of |result − ground truth| over the matched frames; "
+             f"{pos.get('extent', 'full')} extent of the ground truth")]
+    summ = t.trajectory.summary
+    tables.append(Table("Table 6.6: trajectory measures", ("measure", "value"),
+                        tuple((_TRAJECTORY_LABELS.get(k, k.replace("_", " ")), v)
+                              for k, v in summ.items()),
+                        note="definitions in docs/evaluation.md"))
+    per = scores.per_target_rows()
+    if per:
+        cols = ("target", "frames", "matched_frames", "detection_lag", "result_ids",
+                "temporarily_broken", "permanently_broken", "fn_track", "assigned_track",
+                "track_incompleteness")
+        tables.append(Table("Trajectory measures per target", tuple(c.replace("_", " ") for c in cols),
+                            tuple(tuple(r.get(c) for c in cols) for r in per)))
+    ev = t.events.summary
+    kinds = ev.get("per_kind") or {}
+    if kinds or ev.get("annotated") or ev.get("computed"):
+        cols = ("annotated", "computed", "matched", "missed", "spurious", "mean_offset",
+                "mean_abs_offset")
+        rows = [(k, *(v.get(c) for c in cols)) for k, v in sorted(kinds.items())]
+        rows.append(("all", *(ev.get(c) for c in cols)))
+        tables.append(Table("Table 6.5: events", ("event", *(c.replace("_", " ") for c in cols)),
+                            tuple(rows), note="offset: computed − annotated frame"))
+        pairs = t.events.pairs
+        prow = tuple((p.kind, p.gt_frame, p.result_frame, p.offset,
+                      " ".join(map(str, p.gt_targets)), " ".join(map(str, p.result_targets)))
+                     for p in pairs[:_MAX_EVENT_ROWS])
+        if prow:
+            tables.append(Table("Table 6.5: annotated and computed events",
+                                ("event", "annotated frame", "computed frame", "offset",
+                                 "annotated targets", "computed targets"), prow,
+                                note=("" if len(pairs) <= _MAX_EVENT_ROWS else
+                                      f"first {_MAX_EVENT_ROWS} of {len(pairs)} rows; all in "
+                                      "metrics.json") + " — missing annotated frame: spurious; "
+                                      "missing computed frame: missed"))
+    return tables
 
 
 def _json_safe(obj: Any) -> Any:
@@ -191,72 +247,38 @@ def _json_safe(obj: Any) -> Any:
     return str(obj)
 
 
-# --------------------------------------------------------------------------- scoring glue
-
-def _score(gt: Annotation, pred: Annotation, config) -> tuple[dict, Any, Any, Any]:
-    """Score with :func:`hmtt.evaluate.score`; return the ``score --json`` object, the
-    scores object, the frame data and the CLEAR result."""
-    import hmtt.evaluate as ev
-
-    if not hasattr(ev, "score"):
-        raise HmttError("hmtt.evaluate.score is not available in this installation.")
-    scores = ev.score(gt, pred, config=config)
-    metrics = _scores_dict(scores)
-    fd = getattr(scores, "frames", None) or getattr(scores, "frame_data", None)
-    clear = getattr(scores, "clear", None)
-    return metrics, scores, fd, clear
-
-
-def _scores_dict(scores) -> dict:
-    for name in ("to_json", "to_dict", "as_dict", "summary"):
-        fn = getattr(scores, name, None)
-        if callable(fn):
-            d = fn()
-            if isinstance(d, str):
-                d = json.loads(d)
-            if isinstance(d, Mapping):
-                return _json_safe(d)
-    raise HmttError(f"cannot read the metrics of a {type(scores).__name__} object.")
-
-
 # --------------------------------------------------------------------------- outputs
 
 @dataclass(frozen=True)
 class RunOutputs:
-    """Files one run wrote and how long each stage took (seconds)."""
+    """Files one run wrote, the ``metrics.json`` object, the scoring warnings and how long
+    each stage took (seconds)."""
 
     out_dir: Path
     metrics: dict
     files: dict[str, Path]
     timings: dict[str, float]
+    warnings: tuple[str, ...] = ()
 
 
-def _csv_rows(metrics: Mapping[str, Any], per_target: Sequence, frames: np.ndarray | None,
-              series: Mapping[str, np.ndarray] | None) -> list[tuple]:
-    rows: list[tuple] = []
-    flat: dict[str, Any] = {}
+def _csv_rows(metrics: Mapping[str, Any], scores) -> list[tuple]:
+    """Long-form rows ``(scope, target, frame, measure, value)``: every scalar of the
+    summary (nested keys joined by dots), then per target, then per frame."""
+    from hmtt.reports.html import flatten_metrics
 
-    def walk(prefix: str, obj: Any) -> None:
-        if isinstance(obj, Mapping):
-            for k, v in obj.items():
-                walk(f"{prefix}.{k}" if prefix else str(k), v)
-        elif isinstance(obj, (int, float)) and not isinstance(obj, bool) or obj is None:
-            flat[prefix] = obj
-
-    walk("", {k: v for k, v in metrics.items() if k != "run"})
-    for k in sorted(flat):
-        rows.append(("summary", "", "", k, flat[k]))
-    for te in per_target:
-        name = ("G" if te.kind == Kind.GROUP else "") + str(te.target_id)
-        rows.append(("target", name, "", "frames", int(te.frames.size)))
-        for m, v in te.values.items():
-            a = np.abs(v[np.isfinite(v)])
-            rows.append(("target", name, "", f"{m}_abs_mean", float(a.mean()) if a.size else None))
-            rows.append(("target", name, "", f"{m}_abs_std", float(a.std()) if a.size else None))
-    if frames is not None and series:
-        for i, f in enumerate(frames.tolist()):
-            for name, v in series.items():
-                rows.append(("frame", "", int(f), name, float(v[i])))
+    flat: dict[str, object] = {}
+    flatten_metrics("", {k: v for k, v in metrics.items() if k != "run"}, flat)
+    rows: list[tuple] = [("summary", "", "", k, flat[k]) for k in sorted(flat)]
+    for r in scores.per_target_rows():
+        tid = r.get("target")
+        for k, v in r.items():
+            if k != "target":
+                rows.append(("target", tid, "", k, v))
+    for r in scores.per_frame_rows():
+        f = r.get("frame")
+        for k, v in r.items():
+            if k != "frame":
+                rows.append(("frame", "", f, k, v))
     return rows
 
 
@@ -266,70 +288,25 @@ def _write_csv(path: Path, rows: list[tuple]) -> None:
     w.writerow(("scope", "target", "frame", "measure", "value"))
     for r in rows:
         v = r[4]
-        w.writerow((*r[:4], "" if v is None else (repr(v) if isinstance(v, float) else v)))
+        if v is None:
+            v = ""
+        elif isinstance(v, bool):
+            v = int(v)
+        elif isinstance(v, float):
+            v = repr(v) if math.isfinite(v) else ""
+        w.writerow((*r[:4], v))
     atomic_write_text(path, buf.getvalue())
-
-
-def _tables_from_metrics(metrics: Mapping[str, Any], errors: Sequence) -> list:
-    """The thesis-style tables: Table 6.4 from the error series, Tables 6.5/6.6 from the
-    ``events`` and ``trajectory`` sections of the scores."""
-    from hmtt.reports.html import Table, position_error_table
-
-    tables = []
-    if errors:
-        tables.append(position_error_table(errors))
-    traj = metrics.get("trajectory")
-    if isinstance(traj, Mapping) and traj:
-        rows = tuple((k.replace("_", " "), v) for k, v in traj.items()
-                     if not isinstance(v, (Mapping, list)))
-        if rows:
-            tables.append(Table("Table 6.6: trajectory measures", ("measure", "value"), rows))
-    ev = metrics.get("events")
-    if isinstance(ev, Mapping) and ev:
-        scalar = tuple((k.replace("_", " "), v) for k, v in ev.items()
-                       if not isinstance(v, (Mapping, list)))
-        if scalar:
-            tables.append(Table("Table 6.5: event timing (summary)", ("measure", "value"), scalar))
-        per_kind = ev.get("by_kind") or ev.get("per_kind")
-        if isinstance(per_kind, Mapping) and per_kind:
-            cols = sorted({c for v in per_kind.values() if isinstance(v, Mapping) for c in v})
-            rows = tuple((k, *(v.get(c) for c in cols)) for k, v in sorted(per_kind.items())
-                         if isinstance(v, Mapping))
-            tables.append(Table("Table 6.5: events by kind", ("event", *cols), rows))
-    for key, title in (("position_error", "Position error (pixels)"),
-                       ("size_error", "Size error (pixels)")):
-        sec = metrics.get(key)
-        if isinstance(sec, Mapping):
-            overall = {k: v for k, v in sec.items() if not isinstance(v, (Mapping, list))}
-            if overall:
-                tables.append(Table(f"{title}: overall", ("measure", "value"),
-                                    tuple(overall.items())))
-    return tables
-
-
-def _event_pairs(scores) -> list:
-    """Event timeline rows from the scores' event matching, when it exposes one."""
-    from hmtt.reports.html import EventPair
-
-    ev = getattr(scores, "events", None)
-    pairs = getattr(ev, "pairs", None) if ev is not None else None
-    out = []
-    for p in pairs or ():
-        kind = getattr(p, "kind", "")
-        out.append(EventPair(str(getattr(kind, "value", kind)), getattr(p, "gt_frame", None),
-                             getattr(p, "result_frame", getattr(p, "pred_frame", None)),
-                             tuple(getattr(p, "targets", ()) or ())))
-    return out
 
 
 def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, sequence=None,
                  sequence_name: str = "", tracker: str = "", layers=None,
                  parameters: Mapping[str, object] | None = None,
                  inputs: Mapping[str, str | Path | None] | None = None, config=None,
-                 quiet: bool = True, recording: bool = True,
+                 quiet: bool = True, recording: bool = True, figures: bool = True,
                  timings: Mapping[str, float] | None = None) -> RunOutputs:
-    """Score ``result`` against ``gt`` and write ``metrics.json``, ``metrics.csv``,
-    ``report.html`` and (unless ``recording`` is False) ``recording.rrd`` into ``out_dir``.
+    """Score ``result`` against ``gt`` with :func:`hmtt.evaluate.score` and write
+    ``metrics.json``, ``metrics.csv``, ``report.html`` and (unless ``recording`` is False)
+    ``recording.rrd`` into ``out_dir``.
 
     Parameters
     ----------
@@ -350,11 +327,21 @@ def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, seq
     config : hmtt.evaluate.EvalConfig, optional
     quiet : bool
         No progress bars.
+    recording, figures : bool
+        Write the recording; put the matplotlib figures in the report.
     timings : mapping, optional
         Earlier stage timings (e.g. ``track``) to include in the returned figures.
+
+    Raises
+    ------
+    hmtt.errors.EvaluationError
+        Inputs that cannot be scored together.
     """
-    from hmtt.evaluate import EvalConfig
-    from hmtt.reports.html import FrameCounts, ReportData, input_checksums, software_versions, write_report
+    import warnings
+
+    from hmtt.evaluate import EvalConfig, score
+    from hmtt.reports.html import (FrameCounts, ReportData, input_checksums,
+                                   software_versions, write_report)
     from hmtt.reports.recording import write_recording
 
     config = config or EvalConfig()
@@ -362,49 +349,48 @@ def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, seq
     out.mkdir(parents=True, exist_ok=True)
     times = dict(timings or {})
     t0 = time.perf_counter()
-    metrics, scores, fd, clear = _score(gt, result, config)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scores = score(gt, result, config)
+    notes = tuple(dict.fromkeys(str(w.message) for w in caught))
+    metrics = _json_safe(scores.to_json_dict())
     times["score"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    errors = list(getattr(scores, "target_errors", None) or ())
-    identity, frames, series = [], None, None
-    if fd is not None and clear is not None:
-        if not errors:
-            errors = matched_errors(fd, clear)
-        identity = identity_tracks(fd, clear)
-        frames, series = frame_count_series(fd, clear)
+    errors = target_errors(scores)
+    frames, series = frame_count_series(scores)
     versions = software_versions()
     checks = input_checksums(dict(inputs or {}))
-    eval_params = {f"eval.{k}": getattr(config, k) for k in getattr(config, "__slots__", ())}
-    params = {**{str(k): v for k, v in (parameters or {}).items()}, **eval_params}
+    params = {str(k): v for k, v in (parameters or {}).items()}
+    params.update({f"eval.{k}": v for k, v in (metrics.get("config") or {}).items()})
     run_section = {
-        "sequence": sequence_name, "tracker": tracker,
-        "frames": int(len(frames)) if frames is not None else None,
+        "sequence": sequence_name, "tracker": tracker, "frames": int(len(frames)),
         "parameters": {k: str(v) for k, v in sorted(params.items())},
         "versions": versions,
         "inputs": [{"label": i.label, "location": i.location, "sha256": i.sha256,
                     "bytes": i.size} for i in checks],
+        "warnings": list(notes),
     }
     doc = {**metrics, "run": _json_safe(run_section)}
     files = {"metrics.json": out / "metrics.json", "metrics.csv": out / "metrics.csv",
              "report.html": out / "report.html"}
     atomic_write_text(files["metrics.json"],
                       json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n")
-    _write_csv(files["metrics.csv"], _csv_rows(metrics, errors, frames, series))
+    _write_csv(files["metrics.csv"], _csv_rows(metrics, scores))
     times["metrics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    notes = [str(w) for w in getattr(scores, "warnings", ()) or ()]
+    from hmtt.reports.html import SUMMARY_KEYS
+
     data = ReportData(
         title=f"hmtt evaluation: {tracker or 'results'} on {sequence_name or 'sequence'}",
         sequence=sequence_name, tracker=tracker,
-        summary={k: v for k, v in metrics.items() if not isinstance(v, (Mapping, list))},
-        tables=_tables_from_metrics(metrics, errors), target_errors=errors,
-        identity=identity, events=_event_pairs(scores),
-        frame_counts=FrameCounts(frames, series) if frames is not None else None,
+        summary={k: metrics.get(k) for k in SUMMARY_KEYS if k in metrics},
+        tables=thesis_tables(scores), target_errors=errors, identity=identity_tracks(scores),
+        events=event_pairs(scores), frame_counts=FrameCounts(frames, series),
         parameters=params, versions=versions, inputs=checks, notes=notes,
-        n_frames=run_section["frames"])
-    write_report(files["report.html"], data)
+        n_frames=len(frames))
+    write_report(files["report.html"], data, figures=figures)
     times["report"] = time.perf_counter() - t0
 
     if recording:
@@ -415,7 +401,7 @@ def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, seq
                         errors=errors, layers=rec_layers, quiet=quiet,
                         recording_name=f"{tracker or 'results'} on {sequence_name}")
         times["recording"] = time.perf_counter() - t0
-    return RunOutputs(out, doc, files, times)
+    return RunOutputs(out, doc, files, times, notes)
 
 
 def _split_llt(result: Annotation, layers, config):
@@ -492,9 +478,9 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
 
 def _load_gt(args, sequence) -> tuple[Annotation, str | None]:
     if args.gt:
-        from hmtt.datasets.formats import load_annotation
+        from hmtt.cli.eval import _load
 
-        return load_annotation(args.gt, getattr(args, "gt_format", None)), args.gt
+        return _load(args.gt, getattr(args, "gt_format", None), "ground truth"), args.gt
     gt = sequence.ground_truth() if sequence is not None else None
     if gt is None:
         raise HmttError(f"{args.sequence}: the sequence carries no ground truth; pass --gt FILE.")
@@ -524,16 +510,16 @@ def _print_outputs(args, outputs: RunOutputs, extra: Mapping[str, object]) -> No
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from hmtt.cli.eval import _load, _with_sequence
     from hmtt.datasets import open_sequence
 
+    config = _eval_config(args)
     sequence = open_sequence(args.sequence)
     gt, gt_path = _load_gt(args, sequence)
     timings: dict[str, float] = {}
     layers, params = None, {}
     if args.pred:
-        from hmtt.datasets.formats import load_annotation
-
-        result = load_annotation(args.pred, args.pred_format)
+        result = _load(args.pred, args.pred_format, "result")
         tracker = args.tracker or Path(args.pred).name
     else:
         tracker = args.tracker or "hmtt"
@@ -541,6 +527,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         run = _run_tracker(tracker, sequence, quiet=args.quiet)
         timings["track"] = time.perf_counter() - t0
         result, layers, params = run.result, run.layers, dict(run.parameters)
+    gt = _with_sequence(gt, sequence, f"ground truth {gt_path or args.sequence}")
+    result = _with_sequence(result, sequence, f"result {args.pred or tracker}")
     if not args.quiet:
         print(f"scoring {tracker} on {sequence.name} ({sequence.n_frames} frames)", file=sys.stderr)
     outputs = evaluate_run(
@@ -548,26 +536,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
         tracker=tracker, layers=layers, parameters={"tracker": tracker, **params},
         inputs={"sequence": _sequence_inputs(args.sequence), "ground truth": gt_path,
                 "results": args.pred},
-        config=_eval_config(args), quiet=args.quiet, recording=not args.no_recording,
+        config=config, quiet=args.quiet, recording=not args.no_recording,
         timings=timings)
+    for w in outputs.warnings:
+        print(f"hmtt-eval: warning: {w}", file=sys.stderr)
     _print_outputs(args, outputs, {"sequence": args.sequence, "tracker": tracker})
     return 0
 
 
 def _eval_config(args):
-    from hmtt.evaluate import EvalConfig
+    # the same evaluation options, with the same meaning, as `hmtt-eval score`
+    from hmtt.cli.eval import _config
 
-    kw = {}
-    if getattr(args, "threshold", None) is not None:
-        kw["threshold"] = args.threshold
-    try:
-        return EvalConfig(**kw)
-    except ValueError as exc:
-        raise HmttError(str(exc)) from exc
+    return _config(args)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    args.sequence = DEMO_SEQUENCE if args.seed is None else f"{DEMO_SEQUENCE}:{args.seed}"
+    if args.frames is not None and args.frames < 1:
+        raise HmttError(f"--frames must be >= 1. Got {args.frames}.")
+    args.sequence = DEMO_SEQUENCE
+    if args.seed is not None or args.frames is not None:
+        args.sequence += f":{args.seed or 0}"
+    if args.frames is not None:
+        args.sequence += f":384x288:{args.frames}"
     args.gt = None
     args.gt_format = None
     args.pred = None
@@ -611,7 +602,8 @@ def register(subparsers) -> None:
         description=f"`hmtt-eval run {DEMO_SEQUENCE} --out DIR`: the default tracker on the "
                     "built-in synthetic scene with its exact ground truth.")
     p.add_argument("--tracker", help="tracker to run (default: hmtt)")
-    p.add_argument("--seed", type=int, help="scene seed (default: the scenario's default)")
+    p.add_argument("--seed", type=int, help="scene seed (default 0)")
+    p.add_argument("--frames", type=int, help="number of frames (default: the scenario's)")
     _add_output_options(p)
     p.set_defaults(func=_cmd_demo)
 
@@ -628,7 +620,20 @@ def register(subparsers) -> None:
 
 
 def _add_output_options(p: argparse.ArgumentParser) -> None:
+    from hmtt.evaluate.config import ClearBackend, Extent, MatchKind
+
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--threshold", type=float, help="matching threshold (default: 0.5 IoU)")
-    p.add_argument("--no-recording", action="store_true", help="skip recording.rrd")
+    g = p.add_argument_group("evaluation (as `hmtt-eval score`)")
+    g.add_argument("--iou", type=float, default=0.5, metavar="T",
+                   help="minimum similarity of a CLEAR / identity match (default 0.5)")
+    g.add_argument("--match", choices=[m.value for m in MatchKind],
+                   default=MatchKind.BOX_IOU.value, help="region similarity (default box-iou)")
+    g.add_argument("--extent", choices=[e.value for e in Extent], default=Extent.FULL.value,
+                   help="position/size errors on the full extent or the visible part")
+    g.add_argument("--kind", choices=["single", "group"], default="single",
+                   help="score single targets (default) or groups")
+    g.add_argument("--event-window", type=int, metavar="N",
+                   help="largest |frame offset| pairing an annotated and a computed event")
+    p.set_defaults(backend=ClearBackend.NATIVE.value)
+    p.add_argument("--no-recording", action="store_true", help="do not write recording.rrd")
     add_common(p)

@@ -26,18 +26,14 @@ def _case() -> tuple[Annotation, Annotation]:
     return Annotation(records=gt), Annotation(records=pr)
 
 
-def _matching():
-    from hmtt.evaluate import EvalConfig, build_frames
-    from hmtt.evaluate.clear import clear_native
+def _scores():
+    from hmtt.evaluate import score
 
-    gt, pred = _case()
-    fd = build_frames(gt, pred, EvalConfig())
-    return fd, clear_native(fd, EvalConfig())
+    return score(*_case())
 
 
 def test_identity_tracks_from_clear_matching():
-    fd, clear = _matching()
-    tracks = eval_run.identity_tracks(fd, clear)
+    tracks = eval_run.identity_tracks(_scores())
     assert [t.target_id for t in tracks] == [1, 2]
     assert tracks[0].frames.tolist() == [0, 1, 2, 3, 4, 5]
     assert tracks[0].result_ids.tolist() == [7, 7, 7, -1, 8, 8]
@@ -46,8 +42,7 @@ def test_identity_tracks_from_clear_matching():
 
 
 def test_frame_count_series():
-    fd, clear = _matching()
-    frames, s = eval_run.frame_count_series(fd, clear)
+    frames, s = eval_run.frame_count_series(_scores())
     assert frames.tolist() == [0, 1, 2, 3, 4, 5]
     assert s["ground truth"].tolist() == [2, 2, 2, 1, 1, 1]
     assert s["result"].tolist() == [2, 3, 2, 0, 1, 1]
@@ -57,9 +52,8 @@ def test_frame_count_series():
     assert s["identity switches"].tolist() == [0, 0, 0, 0, 1, 0]
 
 
-def test_matched_errors_are_result_minus_truth():
-    fd, clear = _matching()
-    errs = {e.target_id: e for e in eval_run.matched_errors(fd, clear)}
+def test_target_errors_are_result_minus_truth():
+    errs = {e.target_id: e for e in eval_run.target_errors(_scores())}
     e1 = errs[1]
     assert e1.frames.tolist() == [0, 1, 2, 4, 5]
     assert e1.values["x"].tolist() == [1, 1, 1, 0, 0]  # id 7 is 1 px right
@@ -113,3 +107,113 @@ def test_unknown_tracker_names_the_available_ones():
     with pytest.raises(HmttError, match=re.escape(
             f"unknown tracker 'no-such-tracker'; available trackers: {names}.")):
         eval_run._run_tracker("no-such-tracker", None, quiet=True)
+
+
+# --------------------------------------------------------------------------- end to end
+
+def _mot_folder(tmp_path, n: int = 12):
+    """A MOTChallenge folder (img1/ + gt/gt.txt) and a results file: target 1 walks right,
+    target 2 stands; the result swaps identity of target 1 at frame 7 and misses frame 5."""
+    import cv2
+
+    root = tmp_path / "seq"
+    (root / "img1").mkdir(parents=True)
+    (root / "gt").mkdir()
+    gt_lines, pred_lines = [], []
+    for f in range(1, n + 1):
+        img = np.full((60, 80, 3), 90, np.uint8)
+        x1 = 2 + 3 * f
+        cv2.rectangle(img, (x1, 10), (x1 + 10, 30), (20, 200, 20), -1)
+        cv2.imwrite(str(root / "img1" / f"{f:06d}.jpg"), img)
+        gt_lines.append(f"{f},1,{x1},10,10,20,1,1,1")
+        gt_lines.append(f"{f},2,60,30,10,20,1,1,1")
+        if f != 5:
+            pred_lines.append(f"{f},{11 if f < 7 else 12},{x1 + 1},10,10,20,0.9,-1,-1,-1")
+        pred_lines.append(f"{f},20,60,31,10,20,0.8,-1,-1,-1")
+    (root / "gt" / "gt.txt").write_text("\n".join(gt_lines) + "\n", "utf-8")
+    pred = tmp_path / "pred.txt"
+    pred.write_text("\n".join(pred_lines) + "\n", "utf-8")
+    return root, pred
+
+
+def _eval_main(argv):
+    from hmtt.cli.eval import main
+
+    return main(argv)
+
+
+def test_run_with_pred_writes_every_output(tmp_path, capsys):
+    from hmtt.reports.recording import read_recording_index
+
+    seq, pred = _mot_folder(tmp_path)
+    out = tmp_path / "out"
+    rc = _eval_main(["run", str(seq), "--pred", str(pred), "--out", str(out), "--quiet",
+                     "--json"])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    info = json.loads(captured.out)
+    assert set(info["files"]) == {"metrics.json", "metrics.csv", "report.html", "recording.rrd"}
+    assert set(info["seconds"]) == {"score", "metrics", "report", "recording"}
+    m = json.loads((out / "metrics.json").read_text("utf-8"))
+    # 24 gt records; 1 miss (frame 5), 1 switch (11 → 12 at frame 7), no false positive
+    assert (m["FN"], m["FP"], m["IDSW"]) == (1, 0, 1)
+    assert m["MOTA"] == pytest.approx(1 - 2 / 24)
+    assert info["metrics"]["MOTA"] == pytest.approx(m["MOTA"])
+    assert m["run"]["tracker"] == "pred.txt" and m["run"]["frames"] == 12
+    shas = {i["label"]: i["sha256"] for i in m["run"]["inputs"]}
+    import hashlib
+
+    assert shas["results"] == hashlib.sha256(pred.read_bytes()).hexdigest()
+    assert shas["sequence"] is not None and len(shas["sequence"]) == 64
+    rows = list(csv.reader((out / "metrics.csv").read_text("utf-8").splitlines()))
+    assert rows[0] == ["scope", "target", "frame", "measure", "value"]
+    assert ["summary", "", "", "IDSW", "1"] in rows
+    assert ["frame", "", "5", "misses", "1"] in rows
+    assert ["frame", "", "7", "switches", "1"] in rows
+    html = (out / "report.html").read_text("utf-8")
+    assert '<table id="summary-table">' in html and "Table 6.4" in html and "Table 6.6" in html
+    assert "<td class=\"l\">1</td><td class=\"l\">7</td>" in html  # the switch of target 1
+    idx = read_recording_index(out / "recording.rrd")
+    assert idx["image"] == (12, 1, 12)
+    assert idx["gt/targets"] == (12, 1, 12) and idx["result/targets"] == (12, 1, 12)
+    assert "errors/x/1" in idx and "errors/y/2" in idx
+
+
+def test_run_failures_are_clear(tmp_path, capsys):
+    seq, pred = _mot_folder(tmp_path, n=3)
+    out = tmp_path / "o"
+    # no tracker installed under that name: exit 1 naming the available ones
+    assert _eval_main(["run", str(seq), "--tracker", "nope", "--out", str(out), "-q"]) == 1
+    err = capsys.readouterr().err
+    assert "unknown tracker 'nope'; available trackers:" in err
+    # --tracker and --pred are exclusive; --out is required: usage errors
+    assert _eval_main(["run", str(seq), "--tracker", "x", "--pred", str(pred),
+                       "--out", str(out)]) == 2
+    assert _eval_main(["run", str(seq), "--pred", str(pred)]) == 2
+    capsys.readouterr()
+    # a folder without ground truth and no --gt
+    (tmp_path / "bare" / "img1").mkdir(parents=True)
+    for f in (1, 2):
+        import shutil
+
+        shutil.copy(seq / "img1" / f"{f:06d}.jpg", tmp_path / "bare" / "img1" / f"{f:06d}.jpg")
+    assert _eval_main(["run", str(tmp_path / "bare"), "--pred", str(pred), "--out", str(out),
+                       "-q"]) == 1
+    assert "carries no ground truth; pass --gt" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_compare_command(tmp_path, capsys):
+    a = _write_run(tmp_path / "a", {"MOTA": 0.8})
+    b = _write_run(tmp_path / "b", {"MOTA": 0.9})
+    assert _eval_main(["compare", str(a), str(b), "--out", str(tmp_path / "c"), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in info["runs"]] == ["a", "b"]
+    assert (tmp_path / "c" / "report.html").is_file()
+    assert _eval_main(["compare", str(tmp_path / "missing"), "--out", str(tmp_path / "c")]) == 1
+
+
+@pytest.mark.parametrize("cmd", ["run", "demo", "compare"])
+def test_subcommand_help(cmd, capsys):
+    assert _eval_main([cmd, "--help"]) == 0
+    assert "usage:" in capsys.readouterr().out
