@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,7 +12,7 @@ from hmtt.annotations import Annotation
 from hmtt.evaluate.clear import ClearResult, clear_motmetrics, clear_native
 from hmtt.evaluate.config import ClearBackend, EvalConfig
 from hmtt.evaluate.hota import HotaResult, hota
-from hmtt.evaluate.matching import FrameData, build_frames
+from hmtt.evaluate.matching import EvaluationWarning, FrameData, build_frames
 from hmtt.evaluate.thesis import ThesisMeasures, record_matches, thesis_measures
 
 __all__ = ["Scores", "score", "SUMMARY_KEYS"]
@@ -59,6 +60,17 @@ class Scores:
     thesis: ThesisMeasures
     frames: FrameData
     config: EvalConfig
+    warnings: tuple[str, ...] = ()  # the EvaluationWarning messages scoring emitted
+
+    @property
+    def events(self):
+        """The event matching (Table 6.5): ``.summary`` and ``.pairs``."""
+        return self.thesis.events
+
+    @property
+    def trajectory(self):
+        """Table 6.6 and related measures: ``.summary`` and ``.per_target``."""
+        return self.thesis.trajectory
 
     def summary(self) -> dict:
         """The :data:`SUMMARY_KEYS` values (MOTP: mean similarity of matches)."""
@@ -96,6 +108,10 @@ class Scores:
                        "event_window": self.config.event_window},
         })
         return _clean(out)
+
+    def to_dict(self) -> dict:
+        """Alias of :meth:`to_json_dict`."""
+        return self.to_json_dict()
 
     # ---------------------------------------------------------------- tables
     def per_target_rows(self) -> list[dict]:
@@ -138,8 +154,8 @@ class Scores:
         id matched at each annotated frame, -1 where missed."""
         fd = self.frames
         rm = record_matches(fd, self.clear)
-        pid = np.where(rm >= 0, fd.pred_labels[fd.pred_index[np.maximum(rm, 0)]]
-                       if len(fd.pred_index) else -1, -1)
+        pid = np.full(len(rm), -1, np.int64)
+        pid[rm >= 0] = fd.pred_labels[fd.pred_index[rm[rm >= 0]]]
         out = []
         for k in np.unique(fd.gt_index):
             sel = fd.gt_index == k
@@ -169,9 +185,13 @@ def score(gt: Annotation, pred: Annotation, config: EvalConfig | None = None) ->
         Inputs that cannot be scored together (see ``docs/evaluation.md``, "Bad input").
     """
     config = config or EvalConfig()
-    fd = build_frames(gt, pred, config)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", EvaluationWarning)
+        fd = build_frames(gt, pred, config)
+    for w in caught:  # re-issued to the caller, and kept on the result for reports
+        warnings.warn(w.message, w.category, stacklevel=2)
     engine = clear_native if config.backend == ClearBackend.NATIVE else clear_motmetrics
     c = engine(fd, config)
     h = hota(fd, config.alphas)
     t = thesis_measures(gt, pred, fd, c, config)
-    return Scores(c, h, t, fd, config)
+    return Scores(c, h, t, fd, config, tuple(str(w.message) for w in caught))

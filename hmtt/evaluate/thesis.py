@@ -237,7 +237,8 @@ def trajectory_measures(fd: FrameData, clear: ClearResult, rec_match: np.ndarray
     lags, incompl = [], []
     order = np.lexsort((fd.gt_frame, fd.gt_index))
     by_target = np.split(order, np.cumsum(gt_frames_per)[:-1]) if n_g else []
-    pred_of_rec = np.where(rec_match >= 0, fd.pred_index[np.maximum(rec_match, 0)], -1)
+    pred_of_rec = np.full(len(rec_match), -1, np.int64)
+    pred_of_rec[rec_match >= 0] = fd.pred_index[rec_match[rec_match >= 0]]
     for k, recs in enumerate(by_target):
         frames = fd.gt_frame[recs]
         hids = pred_of_rec[recs]
@@ -321,6 +322,11 @@ class EventMatch:
             return None
         return self.result_frame - self.gt_frame
 
+    @property
+    def targets(self) -> tuple[int, ...]:
+        """The annotated event's targets (the computed one's for a spurious event)."""
+        return self.gt_targets if self.gt_frame is not None else self.result_targets
+
     def as_dict(self) -> dict:
         return {"kind": self.kind, "gt_frame": self.gt_frame, "result_frame": self.result_frame,
                 "offset": self.offset, "gt_targets": list(self.gt_targets),
@@ -342,7 +348,7 @@ def _correspondents(fd: FrameData, rec_match: np.ndarray, clear: ClearResult,
     matched = rec_match >= 0
     g_ids = fd.gt_index[matched]
     g_fr = fd.gt_frame[matched]
-    p_lab = fd.pred_labels[fd.pred_index[rec_match[matched]]] if matched.any() else np.zeros(0, np.int64)
+    p_lab = fd.pred_labels[fd.pred_index[rec_match[matched]]]
 
     def corr(gt_id: int, frame: int) -> set[int]:
         k = gl.get(int(gt_id))

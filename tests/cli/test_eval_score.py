@@ -1,0 +1,71 @@
+"""``hmtt-eval score`` in-process: JSON keys and TUD-Campus values, readable output, errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import require
+from hmtt.cli.eval import main
+
+KEYS = "MOTA MOTP IDF1 IDP IDR HOTA DetA AssA LocA IDSW FP FN MT PT ML Frag".split()
+
+
+def _tud(shared_data):
+    base = shared_data / "tud_campus"
+    return (require(base / "motmetrics" / "gt.txt"), require(base / "motmetrics" / "test.txt"),
+            json.loads(require(base / "expected_metrics.json").read_text()))
+
+
+def test_score_json_reproduces_tud_campus(shared_data, capsys):
+    gt, pred, expected = _tud(shared_data)
+    assert main(["score", "--gt", str(gt), "--pred", str(pred), "--gt-format", "mot",
+                 "--pred-format", "mot", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in KEYS + ["position_error", "size_error", "trajectory", "events"]:
+        assert k in d, k
+    te = expected["trackeval_values_from_trackeval_1.3.0"]["values"]
+    te = {**te, "FP": te["CLR_FP"], "FN": te["CLR_FN"]}
+    for k in KEYS:
+        assert d[k] == pytest.approx(te[k], abs=1e-6), k
+    assert d["MOTP"] == pytest.approx(1 - expected["upstream_expected_py_motmetrics"]["values"]["motp"],
+                                      abs=1e-6)
+    assert d["trajectory"]["targets"] == 8
+
+
+def test_score_with_sequence_and_backend(shared_data, capsys):
+    gt, pred, _ = _tud(shared_data)
+    seq = require(shared_data / "tud_campus" / "frames")
+    assert main(["score", "--gt", str(gt), "--pred", str(pred), "--sequence", str(seq),
+                 "--backend", "motmetrics", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["IDSW"] == 7 and d["FN"] == 150
+
+
+def test_score_readable_table(shared_data, capsys):
+    gt, pred, _ = _tud(shared_data)
+    assert main(["score", "--gt", str(gt), "--pred", str(pred)]) == 0
+    out = capsys.readouterr().out
+    assert "MOTA          0.5265" in out
+    assert "Table 6.6: trajectory measures" in out and "Table 6.4" in out
+
+
+def test_score_errors_and_usage(tmp_path, shared_data, capsys):
+    gt, pred, _ = _tud(shared_data)
+    assert main(["score", "--gt", str(gt)]) == 2  # --pred missing
+    assert main(["score", "--help"]) == 0
+    assert main(["score", "--gt", str(gt), "--pred", str(tmp_path / "missing.txt")]) == 1
+    empty = tmp_path / "empty.txt"
+    empty.write_text("")
+    assert main(["score", "--gt", str(empty), "--pred", str(pred), "--gt-format", "mot"]) == 1
+    assert "error" in capsys.readouterr().err
+    assert main(["score", "--gt", str(gt), "--pred", str(pred), "--iou", "1.5"]) == 1
+    assert "threshold" in capsys.readouterr().err
+    # a result for a longer sequence than the frames given
+    late = tmp_path / "late.txt"
+    late.write_text("500,1,10,10,20,40,-1,-1,-1,-1\n")
+    seq = require(shared_data / "tud_campus" / "frames")
+    assert main(["score", "--gt", str(gt), "--pred", str(late), "--pred-format", "mot",
+                 "--sequence", str(seq)]) == 1
+    assert "outside" in capsys.readouterr().err
