@@ -237,9 +237,9 @@ class AnnotationStore:
             if p.exists() and not overwrite:
                 raise AnnotationError(f"{p} exists; use --force to replace it.")
             if store.format is None:
-                from hmtt.datasets.formats import _format_for_output
+                from hmtt.datasets.formats import output_format
 
-                store.format = _format_for_output(p)
+                store.format = output_format(p)
             canonical, data, losses = store._serialise(ann)
             digest = hashlib.sha256(data).hexdigest()
             store.journal.rewrite([{"v": JOURNAL_VERSION, "n": 1, "op": "init",

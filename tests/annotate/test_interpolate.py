@@ -1,0 +1,93 @@
+"""Keyframe interpolation: hand-computed values, shortest-arc angles, easing, never
+overwriting keyframes, outside marks and max gap."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from hmtt.annotate import edits
+from hmtt.annotate.interpolate import (InterpolationConfig, interpolate, interpolate_records,
+                                       lerp_angle)
+from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, TargetRecord
+from hmtt.errors import AnnotationError
+from hmtt.geometry import Box, Ellipse, Polygon
+
+SEQ = SequenceInfo("i", 320, 240, 25.0, 0, 50)
+
+
+def test_lerp_angle_shortest_arc():
+    a0, a1 = math.radians(170), math.radians(10)
+    assert math.degrees(lerp_angle(a0, a1, 0.5)) == pytest.approx(0.0, abs=1e-9) or \
+        math.degrees(lerp_angle(a0, a1, 0.5)) == pytest.approx(180.0)
+    assert math.degrees(lerp_angle(a0, a1, 0.25)) == pytest.approx(175.0)
+    assert math.degrees(lerp_angle(a0, a1, 0.75)) == pytest.approx(5.0)
+    assert math.degrees(lerp_angle(math.radians(20), math.radians(80), 0.5)) == pytest.approx(50)
+
+
+def test_boxes_ellipses_parts_linear():
+    k0 = TargetRecord(0, 1, box=Box(0, 0, 10, 20), ellipse=Ellipse(5, 10, 20, 10, math.radians(80)),
+                      parts=(("head", 5, 0), ("feet", 5, 20)))
+    k1 = TargetRecord(10, 1, box=Box(100, 50, 20, 40), ellipse=Ellipse(110, 70, 40, 20,
+                                                                        math.radians(100)),
+                      parts=(("head", 105, 50),))
+    r = interpolate_records(k0, k1, 3)
+    assert r.box.xywh == pytest.approx((30, 15, 13, 26))
+    assert (r.ellipse.cx, r.ellipse.cy, r.ellipse.major, r.ellipse.minor) == pytest.approx(
+        (36.5, 28, 26, 13))
+    assert math.degrees(r.ellipse.angle) == pytest.approx(86)
+    assert r.parts == (("head", 35.0, 15.0),)        # feet is only in k0
+    assert (r.source, r.keyframe) == (Source.INTERPOLATED, False)
+    smooth = interpolate_records(k0, k1, 3, easing="smooth")   # s = 0.09*(3-0.6) = 0.216
+    assert smooth.box.x == pytest.approx(21.6)
+    assert interpolate_records(k0, k1, 3, easing="ease-in").box.x == pytest.approx(9.0)
+    assert interpolate_records(k0, k1, 3, easing="ease-out").box.x == pytest.approx(51.0)
+
+
+def test_contours_with_same_vertex_count():
+    p0 = Polygon(((0, 0), (10, 0), (10, 10)))
+    p1 = Polygon(((10, 0), (20, 0), (20, 20)))
+    r = interpolate_records(TargetRecord(0, 1, contour=p0), TargetRecord(2, 1, contour=p1), 1)
+    assert r.contour.points == ((5, 0), (15, 0), (15, 15))
+    assert r.box == Box(5, 0, 10, 15)
+
+
+def test_interpolate_fills_gaps_keeps_keyframes_and_respects_marks():
+    recs = [TargetRecord(0, 1, box=Box(0, 0, 10, 10)), TargetRecord(4, 1, box=Box(40, 0, 10, 10)),
+            TargetRecord(2, 1, box=Box(99, 99, 5, 5), keyframe=False, source=Source.TRACKER),
+            TargetRecord(10, 1, box=Box(100, 0, 10, 10)),
+            TargetRecord(0, 2, box=Box(0, 50, 10, 10)), TargetRecord(3, 2, box=Box(30, 50, 10, 10))]
+    ann = Annotation(SEQ, records=tuple(recs))
+    out = interpolate(ann)
+    xs = {r.frame: r.box.x for r in out.track(1)}
+    assert xs == {f: 10.0 * f for f in range(11)}       # the tracker record at 2 was replaced
+    assert [r.keyframe for r in out.track(1)] == [True, False, False, False, True] + [False] * 5 + [True]
+    assert {r.frame: r.box.x for r in out.track(2)} == {0: 0, 1: 10, 2: 20, 3: 30}
+    only1 = interpolate(ann, target_id=1, frames=(0, 4))
+    assert len(only1.track(1)) == 6 and len(only1.track(2)) == 2
+    capped = interpolate(ann, config=InterpolationConfig(max_gap=3))
+    assert sorted(r.frame for r in capped.track(1)) == [0, 1, 2, 3, 4, 10]
+    marked = interpolate(edits.mark_outside(ann, 1, (7, 7)))
+    assert sorted(r.frame for r in marked.track(1)) == [0, 1, 2, 3, 4, 10]
+    with pytest.raises(ValueError, match="easing must be one of"):
+        InterpolationConfig(easing="bouncy")
+    with pytest.raises(AnnotationError, match="no single target with id 9"):
+        interpolate(ann, target_id=9)
+
+
+def test_mask_only_keyframes_are_refused():
+    ann = Annotation(SEQ, records=(TargetRecord(0, 1, mask_file="a.png"),
+                                   TargetRecord(3, 1, mask_file="b.png")))
+    with pytest.raises(AnnotationError, match="only mask files"):
+        interpolate(ann)
+
+
+def test_groups_interpolate_in_their_own_namespace():
+    ann = Annotation(SEQ, records=(TargetRecord(0, 1, Kind.GROUP, box=Box(0, 0, 10, 10), members=(1, 2)),
+                                   TargetRecord(2, 1, Kind.GROUP, box=Box(20, 0, 10, 10), members=(1, 2)),
+                                   TargetRecord(1, 1, box=Box(0, 0, 1, 1))))
+    out = interpolate(ann, target_id=1, kind=Kind.GROUP)
+    r = out.records_at(1, Kind.GROUP)[0]
+    assert r.box.x == 10 and r.members == (1, 2)
+    assert out.records_at(1, Kind.SINGLE)[0].box == Box(0, 0, 1, 1)

@@ -1,0 +1,71 @@
+"""Review checks and mask export on constructed cases."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+
+from hmtt.annotate import edits
+from hmtt.annotate.masks import export_masks, record_masks
+from hmtt.annotate.review import ReviewConfig, review
+from hmtt.annotations import (Annotation, Event, EventKind, SequenceInfo, Source, TargetRecord)
+from hmtt.geometry import Box, Ellipse, Polygon
+
+SEQ = SequenceInfo("r", 100, 80, 25.0, 0, 30)
+
+
+def checks(ann, **kw):
+    return [(i.check, i.frame, i.targets) for i in review(ann, ReviewConfig(**kw))]
+
+
+def test_review_finds_each_kind_of_mistake():
+    recs = [TargetRecord(f, 1, box=Box(2 * f, 10, 10, 20)) for f in range(6)]
+    recs[3] = recs[3].replace(box=Box(40, 10, 10, 20))       # jumps 34 px in one frame
+    recs += [TargetRecord(f, 2, box=Box(50, 40, 10, 20)) for f in (0, 1, 2, 6)]  # gap 3-5
+    recs += [TargetRecord(1, 3, box=Box(50.2, 40, 10, 20))]   # a duplicate of 2 at frame 1
+    recs += [TargetRecord(2, 4, box=Box(150, 10, 10, 10)),    # outside the 100x80 image
+             TargetRecord(3, 4, box=Box(95, 10, 10, 10), source=Source.TRACKER)]
+    ann = Annotation(SEQ, records=tuple(recs),
+                     events=(Event(EventKind.EXITING, 7, (1,)), Event(EventKind.ENTERING, 0, (2,)),
+                             Event(EventKind.EXITING, 7, (2,))))
+    got = checks(ann)
+    assert ("id-jump", 3, (1,)) in got and ("id-jump", 4, (1,)) in got
+    assert ("unmarked-gap", 3, (2,)) in got
+    assert ("identical-boxes", 1, (2, 3)) in got
+    assert ("outside-image", 2, (4,)) in got
+    assert ("centre-outside", 3, (4,)) in got
+    assert ("unreviewed", 3, (4,)) in got
+    assert ("event-target-absent", 7, (1,)) in got           # 1 ends at 5
+    assert ("event-target-absent", 7, (2,)) not in got       # exiting: present at 6
+    assert ("id-jump", 3, (4,)) in got                       # 150 -> 95 px
+    assert len(got) == 9
+    # thresholds and marks silence them
+    fixed = edits.mark_outside(ann, 2, (3, 5))
+    assert ("unmarked-gap", 3, (2,)) not in checks(fixed)
+    assert not any(c[0] == "id-jump" for c in checks(ann, jump_factor=6.0))
+
+
+def test_masks_full_and_visible(tmp_path):
+    occ = Polygon(((0, 0), (100, 0), (100, 19), (0, 19)))  # hides rows 0..19
+    recs = (TargetRecord(0, 1, box=Box(10, 10, 20, 20), occluded=True, occluded_regions=(occ,)),
+            TargetRecord(0, 2, ellipse=Ellipse(60, 40, 20, 10, 0.0), visible=False, occluded=True),
+            TargetRecord(1, 1, box=Box(10, 10, 20, 20)))
+    ann = Annotation(SEQ, records=recs)
+    full, vis = record_masks(recs[0], 100, 80)
+    assert full.area == 400 and full.bounding_box() == Box(10, 10, 20, 20)
+    assert vis.area == 200 and vis.bounding_box() == Box(10, 20, 20, 10)
+    index = export_masks(ann, tmp_path / "m")
+    assert len(index["records"]) == 3
+    img = cv2.imread(str(tmp_path / "m/visible/t0001/000000.png"), cv2.IMREAD_UNCHANGED)
+    assert img.shape == (80, 100) and img.dtype == np.uint8
+    assert (img == 255).sum() == 200 and img[20:30, 10:30].min() == 255
+    full2 = cv2.imread(str(tmp_path / "m/full/t0002/000000.png"), cv2.IMREAD_UNCHANGED)
+    assert (full2 > 0).sum() == recs[1].ellipse.to_mask(100, 80).area > 140
+    vis2 = cv2.imread(str(tmp_path / "m/visible/t0002/000000.png"), cv2.IMREAD_UNCHANGED)
+    assert vis2.max() == 0                                   # not visible at all
+    on_disk = json.loads((tmp_path / "m/index.json").read_text())
+    assert on_disk["records"][0]["visible_pixels"] == 200
+    sub = export_masks(ann, tmp_path / "s", frames=(1, 1))
+    assert [(r["frame"], r["target"]) for r in sub["records"]] == [(1, 1)]
