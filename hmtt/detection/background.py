@@ -430,14 +430,45 @@ def estimate_thresholds(model: BackgroundModel, frames: Iterable[np.ndarray],
 
 # --------------------------------------------------------------------------- updating
 
+_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+
+
+def _bcm_distortion_scales(cov: np.ndarray, mean: np.ndarray, std: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """RMS brightness and chromaticity distortions (eqs. 5.7–5.8) of samples with
+    covariance ``cov`` (..., 3, 3) about the model ``mean``, ``std`` (..., 3), in closed form.
+
+    With ``α = wᵀI`` (``w = (μ/σ²)/Σ(μ/σ)²``, so ``wᵀμ = 1``) and ``β² = ‖B I‖²``
+    (``B = diag(1/σ) − (μ/σ) wᵀ``, so ``Bμ = 0``): ``E[(α − 1)²] = wᵀ Σ w`` and
+    ``E[β²] = tr(B Σ Bᵀ)``.
+    """
+    m = mean / std
+    den = np.sum(m * m, axis=-1, keepdims=True)
+    w = (mean / (std * std)) / np.where(den > 0, den, 1.0)
+    a2 = np.einsum("...i,...ij,...j->...", w, cov, w)
+    bm = np.zeros(cov.shape, cov.dtype)
+    idx = np.arange(3)
+    bm[..., idx, idx] = 1.0 / std
+    bm -= m[..., :, None] * w[..., None, :]
+    b2 = np.einsum("...ij,...jk,...ik->...", bm, cov, bm)
+    return np.sqrt(np.maximum(a2, 0.0)), np.sqrt(np.maximum(b2, 0.0))
+
+
 class BackgroundUpdater:
     """Background updating from a temporal window of segmentation results (§5.3.4).
 
     Call :meth:`accumulate` once per segmented frame; after ``cfg.update_window`` frames the
-    model is re-estimated: BCM pixels classed background (BgC) in at least
-    ``cfg.update_min_fraction`` of the window get new μ, σ, a, b from those samples; BIM
-    pixels classed BgI likewise get new μ^I, σ^I; unmodelled pixels are trained again on
-    the window with the motion filter. Pixels under people are never absorbed.
+    model is re-estimated: BCM pixels classed BgC in at least ``cfg.update_min_fraction``
+    of the window get new μ, σ, a, b from their BgC samples; BCM pixels classed shadow or
+    highlight that often (a global illumination change turns the whole image into S or H)
+    get them from their S/H samples; BIM pixels classed BgI likewise get new μ^I, σ^I;
+    unmodelled pixels are trained again on the window with the motion filter. Pixels under
+    people (foreground) are never absorbed, and the few frames a moving cast shadow covers
+    a pixel do not enter its statistics.
+
+    Only the first and second moments of the colour are accumulated per pixel; a and b of
+    the new model follow from them in closed form (:func:`_bcm_distortion_scales`), exactly
+    as the training would compute them from the same samples.
     """
 
     def __init__(self, model: BackgroundModel) -> None:
@@ -445,45 +476,42 @@ class BackgroundUpdater:
         self.cfg = model.cfg
         h, w = model.shape
         self._n = 0
-        self._cnt = np.zeros((h, w), np.float32)
-        self._sd = np.zeros((3, h, w), np.float32)  # Σ (I − μ)
-        self._sd2 = np.zeros((3, h, w), np.float32)  # Σ (I − μ)²
-        self._sa2 = np.zeros((h, w), np.float32)  # Σ (α − 1)²
-        self._sb2 = np.zeros((h, w), np.float32)  # Σ β²
+        # [0]: BgC samples, [1]: S/H samples
+        self._cnt = np.zeros((2, h, w), np.float32)
+        self._sd = np.zeros((2, 3, h, w), np.float32)  # Σ d, d = I − μ (old model)
+        self._sdd = np.zeros((2, 6, h, w), np.float32)  # Σ d_i d_j for the pairs of _PAIRS
         self._icnt = np.zeros((h, w), np.float32)
         self._isd = np.zeros((h, w), np.float32)
         self._isd2 = np.zeros((h, w), np.float32)
         self._none_idx = np.flatnonzero(model.none_mask.ravel())
         self._none_samples: list[np.ndarray] = []
 
-    def accumulate(self, planes: np.ndarray, alpha: np.ndarray, beta2: np.ndarray,
-                   intensity: np.ndarray, bgc: np.ndarray, bgi: np.ndarray,
-                   image: np.ndarray) -> BackgroundModel | None:
+    def accumulate(self, planes: np.ndarray, intensity: np.ndarray, bgc: np.ndarray,
+                   sh: np.ndarray, bgi: np.ndarray, image: np.ndarray) -> BackgroundModel | None:
         """Add one segmented frame; returns the new model at the end of a window, else None.
 
         Parameters
         ----------
         planes : (3, H, W) float32, the frame's RGB planes
-        alpha, beta2 : (H, W) float32, brightness distortion and squared chromaticity distortion
         intensity : (H, W) float32, (R + G + B)/3
-        bgc, bgi : (H, W) bool, pixels classed BgC / BgI
+        bgc : (H, W) bool, pixels classed BgC
+        sh : (H, W) bool, pixels classed S or H
+        bgi : (H, W) bool, pixels classed BgI
         image : (H, W, 3) uint8, the frame (for unmodelled pixels)
         """
         m = self.model
-        wc = bgc.astype(np.float32)
         dev = planes - m.mean_planes
-        d = dev * wc
-        self._sd += d
-        d *= dev
-        self._sd2 += d
-        self._cnt += wc
-        am1 = alpha - 1.0
-        self._sa2 += am1 * am1 * wc
-        self._sb2 += beta2 * wc
+        for s, mask in enumerate((bgc, sh)):
+            wc = mask.astype(np.float32)
+            d = dev * wc  # masked deviations (0 where not absorbed)
+            self._sd[s] += d
+            for k, (i, j) in enumerate(_PAIRS):
+                self._sdd[s, k] += d[i] * d[j]
+            self._cnt[s] += wc
         wi = bgi.astype(np.float32)
         di = (intensity - m.intensity_mean) * wi
         self._isd += di
-        self._isd2 += di * (intensity - m.intensity_mean)
+        self._isd2 += di * di
         self._icnt += wi
         if self._none_idx.size:
             self._none_samples.append(image.reshape(-1, 3)[self._none_idx].copy())
@@ -497,20 +525,29 @@ class BackgroundUpdater:
     def _estimate(self) -> BackgroundModel:
         m, cfg = self.model, self.cfg
         need = cfg.update_min_fraction * self._n
-        upd = m.bcm_mask & (self._cnt >= need)
-        cnt = np.maximum(self._cnt, 1.0)
-        dmean = self._sd / cnt  # (3, H, W)
-        var = np.maximum(self._sd2 / cnt - dmean * dmean, 0.0)
         mean = m.mean.copy()
         std = m.std.copy()
-        new_mean = m.mean + dmean.transpose(1, 2, 0)
-        new_std = np.maximum(np.sqrt(var), cfg.sigma_floor).transpose(1, 2, 0)
-        mean[upd] = new_mean[upd]
-        std[upd] = new_std[upd]
         a = m.a.copy()
         b = m.b.copy()
-        a[upd] = np.maximum(np.sqrt(self._sa2 / cnt), cfg.brightness_floor)[upd]
-        b[upd] = np.maximum(np.sqrt(self._sb2 / cnt), cfg.chroma_floor)[upd]
+        upd_bg = m.bcm_mask & (self._cnt[0] >= need)
+        upd_sh = m.bcm_mask & ~upd_bg & (self._cnt[1] >= need)
+        for s, upd in enumerate((upd_bg, upd_sh)):
+            if not upd.any():
+                continue
+            n = self._cnt[s][upd].astype(np.float64)[:, None]
+            ed = self._sd[s][:, upd].T.astype(np.float64) / n  # (K, 3)
+            edd = self._sdd[s][:, upd].T.astype(np.float64) / n  # (K, 6)
+            cov = np.empty((len(n), 3, 3))
+            for k, (i, j) in enumerate(_PAIRS):
+                cov[:, i, j] = cov[:, j, i] = edd[:, k] - ed[:, i] * ed[:, j]
+            new_mean = m.mean[upd].astype(np.float64) + ed
+            new_std = np.maximum(np.sqrt(np.maximum(np.diagonal(cov, axis1=1, axis2=2), 0.0)),
+                                 cfg.sigma_floor)
+            a_new, b_new = _bcm_distortion_scales(cov, new_mean, new_std)
+            mean[upd] = new_mean
+            std[upd] = new_std
+            a[upd] = np.maximum(a_new, cfg.brightness_floor)
+            b[upd] = np.maximum(b_new, cfg.chroma_floor)
         iupd = m.bim_mask & (self._icnt >= need)
         icnt = np.maximum(self._icnt, 1.0)
         idm = self._isd / icnt
@@ -521,7 +558,8 @@ class BackgroundUpdater:
         kind = m.kind.copy()
         if self._none_idx.size and len(self._none_samples) >= 3:
             # Algorithm 4 note: a new background-modelling process in the next window.
-            pm = _build_pixel_models(np.stack(self._none_samples), replace(cfg, training_frames=len(self._none_samples)))
+            pm = _build_pixel_models(np.stack(self._none_samples),
+                                     replace(cfg, training_frames=len(self._none_samples)))
             idx = self._none_idx
             kind.reshape(-1)[idx] = pm.kind
             mean.reshape(-1, 3)[idx] = pm.mean

@@ -254,8 +254,8 @@ def test_updater_absorbs_background_and_not_people():
         _, internals = _segment(img, model, None, cfg.frame_diff_threshold)
         bgc = np.zeros((h, w), bool)
         bgc[:, :5] = True  # left half background, right half "under a person"
-        new = upd.accumulate(internals.planes, internals.alpha, internals.beta2,
-                             internals.intensity, bgc, np.zeros((h, w), bool), img)
+        new = upd.accumulate(internals.planes, internals.intensity, bgc, np.zeros((h, w), bool),
+                             np.zeros((h, w), bool), img)
         if i < 9:
             assert new is None
     assert new is not None
