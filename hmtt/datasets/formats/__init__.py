@@ -34,7 +34,7 @@ from hmtt.annotations import Annotation
 from hmtt.errors import FormatError
 
 __all__ = ["FORMATS", "FormatSpec", "load_annotation", "save_annotation", "detect_format",
-           "losses", "format_names"]
+           "losses", "format_names", "output_format"]
 
 
 @dataclass(frozen=True)
@@ -172,7 +172,9 @@ def load_annotation(path: str | os.PathLike[str], format: str | None = None,
     return _spec(name).read(path, **options)
 
 
-def _format_for_output(path: Path) -> str:
+def output_format(path: str | os.PathLike[str]) -> str:
+    """The format :func:`save_annotation` picks for ``path`` when none is named."""
+    path = Path(path)
     name = path.name.lower()
     if name.endswith(".txt"):
         return "mot"
@@ -200,7 +202,7 @@ def save_annotation(ann: Annotation, path: str | os.PathLike[str],
     list of str
         What the format could not hold and was dropped (empty when lossless).
     """
-    name = format or _format_for_output(Path(path))
+    name = format or output_format(path)
     return _spec(name).write(ann, path)
 
 

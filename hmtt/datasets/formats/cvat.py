@@ -381,7 +381,7 @@ def losses(ann: Annotation) -> list[str]:
     if ann.events:
         out.append(f"{len(ann.events)} events")
     if ann.sequence.first_frame != 0 and ann.records:
-        out.append(f"frame numbering: frame {ann.sequence.first_frame} is written as CVAT frame 0")
+        out.append(f"the original frame numbers (frame {ann.sequence.first_frame} is written as CVAT frame 0)")
     if ann.sequence.fps:
         out.append("frame rate")
     if ann.provenance is not None or any(not k.startswith(C) for k, _ in ann.attributes):

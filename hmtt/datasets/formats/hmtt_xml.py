@@ -203,7 +203,8 @@ def _poly(el, path) -> Polygon:
 
 
 def _attrs_in(parent, tag: str = "attr"):
-    return attrs((a.get("name"), a.get("value")) for a in parent.iterchildren(tag))
+    # names and values are strings already (the schema requires both)
+    return tuple(sorted((a.get("name"), a.get("value")) for a in parent.iterchildren(tag)))
 
 
 def from_tree(tree: etree._ElementTree, path: str, *, check_schema: bool = True) -> Annotation:

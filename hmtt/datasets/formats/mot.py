@@ -205,7 +205,7 @@ def losses(ann: Annotation) -> list[str]:
     if any(t.label or t.attributes for t in ann.targets):
         out.append("target labels and attributes")
     if ann.sequence.first_frame != 1 and ann.records:
-        out.append(f"frame numbering: frame {ann.sequence.first_frame} is written as MOT frame 1")
+        out.append(f"the original frame numbers (frame {ann.sequence.first_frame} is written as MOT frame 1)")
     if ann.sequence.name or ann.sequence.width or ann.sequence.height or ann.sequence.fps:
         out.append("sequence name, image size and frame rate")
     if ann.provenance is not None or any(not k.startswith("mot.") for k, _ in ann.attributes):
