@@ -1,0 +1,131 @@
+"""``hmtt-annotate render``: preview PNGs of a ground truth drawn on its frames."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from hmtt.cli._common import EXIT_OK, add_common, print_json
+from hmtt.errors import SequenceError
+
+__all__ = ["register", "parse_frames", "render"]
+
+HELP = """Draw an annotation file on its sequence's frames: contours, ellipses, boxes,
+ids in consistent colours, occluded parts hatched, head/feet marks and the frame's events
+as text. Writes DIR/frame_NNNNNN.png per frame (dataset frame numbers) and, with --sheet,
+DIR/sheet.png, a contact sheet of the rendered frames.
+
+examples:
+  hmtt-annotate render gt.xml --sequence synth:groups --frames 100:140 --out previews --sheet
+  hmtt-annotate render gt/gt.txt --from mot --sequence TUD-Campus --frames 1:10 --out p"""
+
+MAX_SHEET = 48  # frames on a contact sheet at most (evenly sampled beyond that)
+
+
+def parse_frames(text: str) -> tuple[int | None, int | None]:
+    """``A:B`` (inclusive, dataset frame numbers), ``A:`` / ``:B`` open-ended, or ``A``."""
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            a = b = int(parts[0])
+        elif len(parts) == 2:
+            a = int(parts[0]) if parts[0].strip() else None
+            b = int(parts[1]) if parts[1].strip() else None
+        else:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--frames expects A:B (inclusive frame numbers), A: or :B. Got {text!r}.") from None
+    if a is not None and b is not None and b < a:
+        raise argparse.ArgumentTypeError(f"--frames: end {b} is before start {a}.")
+    return a, b
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer. Got {text!r}.")
+    return value
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("render", help="draw an annotation on its frames (PNG previews)",
+                              description=HELP,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", metavar="FILE", help="annotation file (hmtt, caviar, pets, mot, cvat)")
+    p.add_argument("--from", dest="format", metavar="FORMAT", default=None,
+                   help="format of FILE (default: inferred)")
+    p.add_argument("--sequence", required=True, metavar="SEQ",
+                   help="image folder, video, MOTChallenge folder, hmtt-data synth folder or "
+                        "synth:SCENARIO[:SEED]")
+    p.add_argument("--frames", type=parse_frames, default=(None, None), metavar="A:B",
+                   help="inclusive range of dataset frame numbers (default: the whole sequence)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--sheet", action="store_true", help="also write DIR/sheet.png")
+    p.add_argument("--cols", type=_positive, default=None, metavar="N",
+                   help="contact-sheet columns (default: about square)")
+    p.add_argument("--no-events", action="store_true", help="do not list the frame's events")
+    add_common(p)
+    p.set_defaults(func=_run)
+
+
+def render(ann, seq, first: int | None, last: int | None, out: Path, *, sheet: bool = False,
+           cols: int | None = None, events: bool = True, quiet: bool = False) -> dict:
+    """Render frames ``first..last`` (dataset numbers, inclusive) of ``seq`` with ``ann``
+    drawn; returns the summary printed by ``--json``."""
+    from hmtt._progress import progress
+    from hmtt.reports.preview import active_events, contact_sheet, draw_annotations, write_png
+
+    lo = seq.first_frame if first is None else first
+    hi = seq.last_frame if last is None else last
+    if lo < seq.first_frame or hi > seq.last_frame:
+        raise SequenceError(f"{seq.name}: frames {lo}:{hi} outside the sequence "
+                            f"({seq.first_frame}:{seq.last_frame})")
+    out.mkdir(parents=True, exist_ok=True)
+    files, tiles, names = [], [], []
+    numbers = list(range(lo, hi + 1))
+    pick = set(numbers)
+    if len(numbers) > MAX_SHEET:
+        step = len(numbers) / MAX_SHEET
+        pick = {numbers[int(i * step)] for i in range(MAX_SHEET)}
+    for number in progress(numbers, total=len(numbers), desc="render", quiet=quiet):
+        frame = seq.frame(number)
+        evs = active_events(ann.events, number) if events else ()
+        img = draw_annotations(frame.image, ann.records_at(number), evs,
+                               title=f"frame {number}")
+        path = out / f"frame_{number:06d}.png"
+        write_png(path, img)
+        files.append(str(path))
+        if sheet and number in pick:
+            tiles.append(img)
+            names.append(str(number))
+    sheet_path = None
+    if sheet and tiles:
+        width = tiles[0].shape[1]
+        cell = min(width, 320)
+        ncols = cols if cols is not None else int(math.ceil(math.sqrt(len(tiles))))
+        sheet_path = out / "sheet.png"
+        write_png(sheet_path, contact_sheet(tiles, ncols, cell_width=cell))
+    return {"frames": len(files), "first": lo, "last": hi, "out": str(out),
+            "sheet": None if sheet_path is None else str(sheet_path)}
+
+
+def _run(args) -> int:
+    from hmtt.datasets import open_sequence
+    from hmtt.datasets.formats import load_annotation
+
+    ann = load_annotation(args.file, args.format)
+    seq = open_sequence(args.sequence)
+    summary = render(ann, seq, args.frames[0], args.frames[1], Path(args.out),
+                     sheet=args.sheet, cols=args.cols, events=not args.no_events,
+                     quiet=args.quiet)
+    if args.json:
+        print_json(summary)
+    elif not args.quiet:
+        print(f"wrote {summary['frames']} previews to {summary['out']}"
+              + (f" and {summary['sheet']}" if summary["sheet"] else ""))
+    return EXIT_OK
