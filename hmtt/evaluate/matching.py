@@ -54,6 +54,9 @@ class FrameData:
         Similarity in [0, 1] of every ground-truth / result pair of the frame.
     gt_records, pred_records : tuple of TargetRecord
         The records scored, in the order of the arrays.
+    gt_boxes, pred_boxes : (Ng, 4), (Np, 4) float64 ndarray
+        ``(x, y, w, h)`` box of every record in pixels (derived from the ellipse or contour
+        when the record has no box).
     """
 
     frames: np.ndarray
@@ -68,6 +71,8 @@ class FrameData:
     sims: list
     gt_records: tuple
     pred_records: tuple
+    gt_boxes: np.ndarray
+    pred_boxes: np.ndarray
 
     @property
     def n_frames(self) -> int:
@@ -275,7 +280,8 @@ def build_frames(gt: Annotation, pred: Annotation, config: EvalConfig | None = N
         else:
             sims.append(similarity_matrix(gt_recs[a0:a1], pred_recs[b0:b1], config,
                                           gt_boxes=gt_boxes[a0:a1], pred_boxes=pred_boxes[b0:b1]))
-    return FrameData(frames, gl, pl, gi, pi, gf, pf, gstart, pstart, sims, gt_recs, pred_recs)
+    return FrameData(frames, gl, pl, gi, pi, gf, pf, gstart, pstart, sims, gt_recs, pred_recs,
+                     gt_boxes, pred_boxes)
 
 
 def assign(dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

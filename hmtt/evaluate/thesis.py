@@ -70,6 +70,19 @@ class ErrorSeries:
     values: dict
 
 
+def _ellipse_params(records: tuple, boxes: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(K, 4) ``cx, cy, major, minor`` of ``records[rows]``: the record's ellipse, else the
+    ellipse inscribed in its box (:meth:`TargetRecord.region_ellipse`), vectorised."""
+    b = boxes[rows]
+    out = np.column_stack([b[:, 0] + b[:, 2] / 2.0, b[:, 1] + b[:, 3] / 2.0,
+                           np.maximum(b[:, 2], b[:, 3]), np.minimum(b[:, 2], b[:, 3])])
+    for k, i in enumerate(rows.tolist()):
+        e = records[i].ellipse
+        if e is not None:
+            out[k] = (e.cx, e.cy, e.major, e.minor)
+    return out
+
+
 def _ellipse_row(r: TargetRecord) -> tuple[float, float, float, float]:
     e = r.region_ellipse()
     return (e.cx, e.cy, e.major, e.minor)
@@ -103,11 +116,10 @@ def error_series(fd: FrameData, rec_match: np.ndarray, config: EvalConfig) -> li
         gt = np.array([_visible_row(fd.gt_records[i], config.mask_samples) for i in matched],
                       float).reshape(-1, 4)
     else:
-        gt = np.array([_ellipse_row(fd.gt_records[i]) for i in matched], float).reshape(-1, 4)
-    pr = np.array([_ellipse_row(fd.pred_records[j]) for j in rec_match[matched]],
-                  float).reshape(-1, 4)
-    ga = np.array([fd.gt_records[i].region_box().area for i in matched], float)
-    pa = np.array([fd.pred_records[j].region_box().area for j in rec_match[matched]], float)
+        gt = _ellipse_params(fd.gt_records, fd.gt_boxes, matched)
+    pr = _ellipse_params(fd.pred_records, fd.pred_boxes, rec_match[matched])
+    ga = fd.gt_boxes[matched, 2] * fd.gt_boxes[matched, 3]
+    pa = fd.pred_boxes[rec_match[matched], 2] * fd.pred_boxes[rec_match[matched], 3]
     d = pr - gt
     dist = np.hypot(d[:, 0], d[:, 1])
     out = []
