@@ -78,20 +78,31 @@ def error_curves(errors: Sequence[TargetErrors], measures: Sequence[str] = ERROR
 def identity_timeline(tracks: Sequence) -> str:
     """One row per ground-truth target: bars coloured by the covering result id (labelled
     with it), grey where missed, red ticks at identity switches."""
+    from matplotlib.collections import LineCollection, PolyCollection
+
     n = len(tracks)
     fig = _figure(11, min(0.32 * n + 1.2, 40))
     ax = fig.subplots()
+    # one collection for every bar and one for every tick: thousands of runs stay fast
+    bars, colours, ticks = [], [], []
+    x_lo, x_hi = np.inf, -np.inf
     for row, t in enumerate(tracks):
-        segs = t.segments()
-        for first, last, rid in segs:
-            colour = (0.82, 0.82, 0.82) if rid < 0 else _rgb(rid)
-            ax.broken_barh([(first - 0.5, last - first + 1)], (row - 0.38, 0.76),
-                           facecolors=colour, edgecolors="none")
-            if rid >= 0 and (last - first + 1) >= max(1, _label_span(t)):
+        min_label = max(1, _label_span(t))
+        for first, last, rid in t.segments():
+            x0, x1 = first - 0.5, last + 0.5
+            bars.append(((x0, row - 0.38), (x1, row - 0.38), (x1, row + 0.38), (x0, row + 0.38)))
+            colours.append((0.82, 0.82, 0.82) if rid < 0 else _rgb(rid))
+            if rid >= 0 and (last - first + 1) >= min_label:
                 ax.text((first + last) / 2.0, row, str(rid), ha="center", va="center",
-                        fontsize=6.5, color="black")
-        for f in t.switch_frames():
-            ax.plot([f - 0.5, f - 0.5], [row - 0.5, row + 0.5], color="red", lw=2.2)
+                        fontsize=6.5, color="black", clip_on=True)
+            x_lo, x_hi = min(x_lo, x0), max(x_hi, x1)
+        ticks += [((f - 0.5, row - 0.5), (f - 0.5, row + 0.5)) for f in t.switch_frames()]
+    ax.add_collection(PolyCollection(bars, facecolors=colours, edgecolors="none"))
+    if ticks:
+        ax.add_collection(LineCollection(ticks, colors="red", linewidths=2.2))
+    if np.isfinite(x_lo):
+        pad = 0.01 * (x_hi - x_lo)
+        ax.set_xlim(x_lo - pad, x_hi + pad)
     ax.set_yticks(range(n), [_name(t.target_id, t.kind) for t in tracks], fontsize=7)
     ax.set_ylim(n - 0.5, -0.5)
     ax.set_xlabel("frame")

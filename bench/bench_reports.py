@@ -1,0 +1,68 @@
+"""Time of the evaluation outputs of a 1000-frame sequence: scoring, metrics files, HTML
+report and rerun recording (prints figures; not a test).
+
+Usage::
+
+    python bench/bench_reports.py [--frames 1000] [--targets 20] [--seed 0]
+
+The annotations are the seeded random 1000-frame × 20-target case of the scoring benchmark
+(:func:`hmtt.evaluate._cases.random_case`: jittered ground-truth boxes with misses, false
+positives, identity swaps and hand-overs), standing in for a tracker's output; the frames
+are written once as JPEG files (640×480) into a temporary folder and read back through
+:func:`hmtt.datasets.open_sequence`, so the recording pays the real decode + re-encode cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=1000)
+    ap.add_argument("--targets", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    import cv2
+
+    from hmtt.cli.eval_run import evaluate_run
+    from hmtt.datasets import open_sequence
+    from hmtt.evaluate._cases import random_case
+
+    gt, pred = random_case(args.seed, n_frames=args.frames, n_targets=args.targets,
+                           persistent=True)
+    rng = np.random.default_rng(args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        frames = Path(tmp) / "frames"
+        frames.mkdir()
+        base = rng.integers(0, 255, (480, 640, 3), dtype=np.uint8)
+        t0 = time.perf_counter()
+        for f in range(1, args.frames + 1):
+            img = np.roll(base, f, axis=1)
+            cv2.imwrite(str(frames / f"{f:06d}.jpg"), img, [cv2.IMWRITE_JPEG_QUALITY, 85])
+        print(f"setup: wrote {args.frames} JPEG frames in {time.perf_counter() - t0:.2f} s")
+        seq = open_sequence(frames)
+        print(f"sequence {seq.n_frames} frames {seq.width}x{seq.height}, first {seq.first_frame}; "
+              f"{len(gt.records)} ground-truth and {len(pred.records)} result records")
+        for label, kw in (("everything", {}), ("no recording", {"recording": False}),
+                          ("tables only (no figures, no recording)",
+                           {"recording": False, "figures": False})):
+            out = Path(tmp) / "out"
+            t0 = time.perf_counter()
+            res = evaluate_run(out, gt=gt, result=pred, sequence=seq, sequence_name="bench",
+                               tracker="random-case", inputs={"frames": frames}, **kw)
+            total = time.perf_counter() - t0
+            parts = "  ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
+            sizes = "  ".join(f"{k} {p.stat().st_size / 1e6:.1f} MB" for k, p in res.files.items())
+            print(f"{label}: total {total:.2f} s  ({parts})")
+            print(f"    {sizes}")
+
+
+if __name__ == "__main__":
+    main()
