@@ -1,0 +1,52 @@
+"""Parameters of the low-level trackers (§5.4): the Kalman model, gating, track management.
+
+The thesis gives the structure (eqs. 5.14–5.25) and the management rules (§5.4.4) but not
+the noise levels; the defaults here are for people at 25 fps in 384×288 images and are
+marked *(default)*. Units: pixels and frames, radians for θ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["LowLevelConfig"]
+
+
+@dataclass(frozen=True, slots=True)
+class LowLevelConfig:
+    """Low-level tracking (LLT) parameters."""
+
+    dt: float = 1.0  # Δ, sampling period in frames (eq. 5.18)
+    accel_position_std: float = 0.5  # σ_a of x and y, pixels/frame² (eq. 5.24; default)
+    accel_size_std: float = 0.5  # σ_a of h and w, pixels/frame² (eq. 5.24; default)
+    angle_std: float = 0.05  # θ random-walk std per frame, radians (§5.4.1; default)
+    obs_position_std: float = 2.0  # σ_v of x and y, pixels (eq. 5.25; default)
+    obs_size_std: float = 4.0  # σ_v of h and w, pixels (eq. 5.25; default)
+    obs_angle_std: float = 0.2  # σ_v of θ, radians (eq. 5.25; default)
+    init_speed_std: float = 2.0  # initial std of ẋ, ẏ of a new LLT, pixels/frame (default)
+    init_size_rate_std: float = 1.0  # initial std of ḣ, ẇ of a new LLT, pixels/frame (default)
+    gate_confidence: float = 0.99  # CI of the validation gate, χ²₅ quantile (§5.4.2, eq. 5.30)
+    confirm_confidence: float = 0.9  # CI of the tighter ellipsoid for confirmation (§5.4.4; default)
+    confirm_margin: float = 0.25  # p: confirm when u < (1 + p) u∞ (§5.4.4; default)
+    remove_factor: float = 20.0  # remove when u > remove_factor · u∞ (§5.4.4; default)
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "accel_position_std", "accel_size_std", "angle_std",
+                     "obs_position_std", "obs_size_std", "obs_angle_std", "init_speed_std",
+                     "init_size_rate_std"):
+            v = getattr(self, name)
+            if not v > 0:
+                raise ValueError(f"{name} must be > 0. Got {v}.")
+        for name in ("gate_confidence", "confirm_confidence"):
+            v = getattr(self, name)
+            if not 0.0 < v < 1.0:
+                raise ValueError(f"{name} must be in (0, 1). Got {v}.")
+        if self.confirm_confidence > self.gate_confidence:
+            raise ValueError("confirm_confidence must not exceed gate_confidence (the confirmation "
+                             f"ellipsoid lies inside the gate). Got {self.confirm_confidence} > "
+                             f"{self.gate_confidence}.")
+        if self.confirm_margin < 0:
+            raise ValueError(f"confirm_margin must be >= 0. Got {self.confirm_margin}.")
+        if not self.remove_factor > 1.0 + self.confirm_margin:
+            raise ValueError("remove_factor must exceed 1 + confirm_margin. "
+                             f"Got {self.remove_factor} with confirm_margin {self.confirm_margin}.")

@@ -1,0 +1,318 @@
+"""The bank of low-level Kalman trackers (§5.4, Fig. 5.17).
+
+Per frame, :meth:`LowLevelTracker.update`:
+
+1. **observation validation** (§5.4.2): every LLT predicts its state (eq. 5.27) and its
+   innovation covariance ``S`` (eq. 5.28); an observation is inside a tracker's gate when
+   its Mahalanobis squared distance (eq. 5.29) is below ``χ²₅⁻¹(gate_confidence)``;
+2. **data association** (§5.4.3): each observation goes to the nearest tracker (in d²)
+   whose gate holds it; a tracker that receives several is filtered with its nearest one
+   (the others are explained by it and start no track);
+3. **filtering**: associated trackers are corrected (eqs. D.8–D.12), the others are
+   propagated with a zero Kalman gain;
+4. **track management** (§5.4.4) with the track uncertainty ``u = sqrt(det S)`` against
+   its asymptotic value ``u∞`` (discrete Riccati equation) and the observation's d²:
+   an observation in no gate starts a *tentative* LLT; an associated LLT is *confirmed*
+   when ``u < (1 + p) u∞`` and ``d² < χ²₅⁻¹(confirm_confidence)``, and falls back to
+   tentative when either fails; an LLT without observation keeps its status while
+   ``u < (1 + p) u∞`` (a confirmed one becomes tentative beyond it) and is removed when
+   ``u > remove_factor · u∞``.
+
+It must be called once per frame, also with no observations. It returns immutable
+:class:`LowLevelTrack` snapshots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any, Sequence
+
+import numpy as np
+from scipy.stats import chi2
+
+from hmtt.geometry import Box, Ellipse
+from hmtt.lowlevel.config import LowLevelConfig
+from hmtt.lowlevel.kalman import (OBS_DIM, OBSERVED, STATE_DIM, asymptotic_uncertainty,
+                                  model_matrices, predict, update)
+
+__all__ = ["TrackStatus", "LowLevelTrack", "LowLevelResult", "LowLevelTracker",
+           "state_ellipse", "ellipse_box", "observations_array"]
+
+
+class TrackStatus(StrEnum):
+    """Life-cycle state of an LLT (§5.4.4)."""
+
+    TENTATIVE = "tentative"
+    CONFIRMED = "confirmed"
+    REMOVED = "removed"
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+def state_ellipse(state: np.ndarray) -> Ellipse:
+    """Ellipse ``(x, y, h, w, θ)`` of a state vector (axes kept non-negative)."""
+    s = np.asarray(state, float)
+    return Ellipse.make(s[0], s[2], max(s[4], 0.0), max(s[6], 0.0), s[8])
+
+
+def ellipse_box(e: Ellipse) -> Box:
+    """Moment-matched box of an ellipse: the axis-aligned rectangle with the same centre
+    and the same x and y variances (``w = sqrt(12 Σxx)``, ``h = sqrt(12 Σyy)``). For the
+    moment ellipse of a rectangular blob this gives the rectangle back."""
+    cov = e.covariance()
+    return Box.from_centre(e.cx, e.cy, math.sqrt(12.0 * cov[0, 0]), math.sqrt(12.0 * cov[1, 1]))
+
+
+def observations_array(observations: Any) -> tuple[np.ndarray, list[Any]]:
+    """(N, 5) float64 array of observations given as an array or as objects with ``.z``
+    (blobs); also returns the objects (None for array rows)."""
+    if isinstance(observations, np.ndarray):
+        z = np.asarray(observations, float).reshape(-1, OBS_DIM)
+        return z, [None] * len(z)
+    objs = list(observations)
+    if not objs:
+        return np.zeros((0, OBS_DIM)), []
+    rows = [np.asarray(getattr(o, "z", o), float).reshape(OBS_DIM) for o in objs]
+    return np.stack(rows), [o if hasattr(o, "z") else None for o in objs]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class LowLevelTrack:
+    """Snapshot of one LLT after a frame.
+
+    Attributes
+    ----------
+    track_id : int
+        Unique within the tracker (1, 2, ...; never reused).
+    status : TrackStatus
+    state : (9,) float64, ``(x, ẋ, y, ẏ, h, ḣ, w, ẇ, θ)`` (pixels, pixels/frame, radians)
+    covariance : (9, 9) float64
+    ellipse : Ellipse of the state; box : its moment-matched Box
+    observation : int or None, index of the associated observation in this frame
+    blob : the associated observation object (a Blob when blobs were given), or None
+    age : frames since creation (0 in its first frame)
+    hits : associated observations so far; misses : consecutive frames without one
+    uncertainty : u = sqrt(det S) of this frame's prediction; uncertainty_ratio : u / u∞
+    d2 : Mahalanobis squared distance of the associated observation, or None
+    first_frame : frame number where it was created
+    """
+
+    track_id: int
+    status: TrackStatus
+    state: np.ndarray = field(repr=False)
+    covariance: np.ndarray = field(repr=False)
+    ellipse: Ellipse
+    box: Box
+    observation: int | None
+    blob: Any = field(repr=False)
+    age: int
+    hits: int
+    misses: int
+    uncertainty: float
+    uncertainty_ratio: float
+    d2: float | None
+    first_frame: int
+
+    @property
+    def confirmed(self) -> bool:
+        return self.status is TrackStatus.CONFIRMED
+
+    @property
+    def z(self) -> np.ndarray:
+        """(5,) expected observation ``C x``."""
+        return self.state[list(OBSERVED)].copy()
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class LowLevelResult:
+    """Output of one :meth:`LowLevelTracker.update`.
+
+    ``tracks``: the live LLTs (tentative and confirmed) in id order; ``removed``: the LLTs
+    removed in this frame (status REMOVED, last state); ``assignment``: per observation, the
+    id of the LLT it was associated with (or that it created); ``created``: ids of the new
+    LLTs.
+    """
+
+    frame: int
+    tracks: tuple[LowLevelTrack, ...]
+    removed: tuple[LowLevelTrack, ...]
+    assignment: tuple[int, ...]
+    created: tuple[int, ...]
+
+    @property
+    def confirmed(self) -> tuple[LowLevelTrack, ...]:
+        return tuple(t for t in self.tracks if t.confirmed)
+
+
+@dataclass(slots=True)
+class _Track:
+    track_id: int
+    x: np.ndarray
+    P: np.ndarray
+    status: TrackStatus
+    first_frame: int
+    age: int = 0
+    hits: int = 1
+    misses: int = 0
+
+
+def _wrap_half_pi(a: np.ndarray) -> np.ndarray:
+    """Angle differences of axis orientations (mod π) into [−π/2, π/2)."""
+    return (a + np.pi / 2.0) % np.pi - np.pi / 2.0
+
+
+class LowLevelTracker:
+    """Bank of Kalman filters with χ² gating, nearest-neighbour association and track
+    management (§5.4).
+
+    Parameters
+    ----------
+    config : LowLevelConfig
+    """
+
+    def __init__(self, config: LowLevelConfig | None = None) -> None:
+        self.config = cfg = config or LowLevelConfig()
+        self.model = model_matrices(cfg)
+        m = self.model
+        self.u_inf = asymptotic_uncertainty(m.A, m.C, m.Q, m.R)
+        self.gate = float(chi2.ppf(cfg.gate_confidence, OBS_DIM))
+        self.confirm_gate = float(chi2.ppf(cfg.confirm_confidence, OBS_DIM))
+        p0 = np.zeros((STATE_DIM, STATE_DIM))
+        r = np.diag(m.R)
+        p0[list(OBSERVED), list(OBSERVED)] = r  # the first observation's own uncertainty
+        p0[1, 1] = p0[3, 3] = cfg.init_speed_std ** 2
+        p0[5, 5] = p0[7, 7] = cfg.init_size_rate_std ** 2
+        self.P0 = p0
+        self.P0.setflags(write=False)
+        self._tracks: list[_Track] = []
+        self._next_id = 1
+        self._frame = -1
+
+    @property
+    def n_tracks(self) -> int:
+        return len(self._tracks)
+
+    def uncertainty_of(self, P_prior: np.ndarray) -> float:
+        """``u = sqrt(det(C P⁻ Cᵀ + R))`` of a prior covariance."""
+        m = self.model
+        return float(np.sqrt(np.linalg.det(m.C @ P_prior @ m.C.T + m.R)))
+
+    def update(self, observations: Any = (), frame: int | None = None) -> LowLevelResult:
+        """Process one frame's observations.
+
+        Parameters
+        ----------
+        observations : (N, 5) array_like or sequence of objects with ``.z`` (Blob)
+            ``(x, y, h, w, θ)`` per observation (pixels, radians).
+        frame : int, optional
+            The frame number (default: one more than the previous call, starting at 0).
+        """
+        cfg, m = self.config, self.model
+        self._frame = self._frame + 1 if frame is None else int(frame)
+        z, objs = observations_array(observations)
+        if not np.isfinite(z).all():
+            raise ValueError(f"frame {self._frame}: observations must be finite. Got {z.tolist()}.")
+        n_obs, n_trk = len(z), len(self._tracks)
+
+        # 1. prediction and gates (eqs. 5.26–5.29), batched over the trackers
+        if n_trk:
+            X = np.stack([t.x for t in self._tracks])  # (T, 9)
+            P = np.stack([t.P for t in self._tracks])  # (T, 9, 9)
+            Xp = X @ m.A.T
+            Pp = m.A @ P @ m.A.T + m.Q
+            S = m.C @ Pp @ m.C.T + m.R  # (T, 5, 5)
+            u = np.sqrt(np.linalg.det(S))
+            zhat = Xp[:, list(OBSERVED)]
+            y = z[None, :, :] - zhat[:, None, :]  # (T, N, 5)
+            y[..., 4] = _wrap_half_pi(y[..., 4])
+            Sinv = np.linalg.inv(S)
+            d2 = np.einsum("tni,tij,tnj->tn", y, Sinv, y)
+        else:
+            Xp = np.zeros((0, STATE_DIM))
+            Pp = np.zeros((0, STATE_DIM, STATE_DIM))
+            u = np.zeros(0)
+            y = np.zeros((0, n_obs, OBS_DIM))
+            d2 = np.zeros((0, n_obs))
+
+        # 2. nearest-neighbour association inside the gates (§5.4.3)
+        inside = d2 < self.gate
+        owner = np.full(n_obs, -1)
+        if n_trk and n_obs:
+            masked = np.where(inside, d2, np.inf)
+            best = np.argmin(masked, axis=0)
+            has = np.isfinite(masked[best, np.arange(n_obs)])
+            owner[has] = best[has]
+        chosen = np.full(n_trk, -1)
+        for j in np.argsort(d2[owner, np.arange(n_obs)] if n_trk else np.zeros(n_obs)):
+            i = owner[j]
+            if i >= 0 and chosen[i] < 0:
+                chosen[i] = j  # the tracker's nearest observation
+
+        # 3. filtering and 4. management
+        live: list[_Track] = []
+        snaps: list[LowLevelTrack] = []
+        removed: list[LowLevelTrack] = []
+        assignment = [-1] * n_obs
+        confirm_u = (1.0 + cfg.confirm_margin) * self.u_inf
+        for i, t in enumerate(self._tracks):
+            t.age += 1
+            j = int(chosen[i])
+            ui = float(u[i])
+            if j >= 0:
+                zj = Xp[i, list(OBSERVED)] + y[i, j]  # angle unwrapped next to the prediction
+                t.x, t.P = update(Xp[i], Pp[i], zj, m.C, m.R)
+                t.hits += 1
+                t.misses = 0
+                dj = float(d2[i, j])
+                good = ui < confirm_u and dj < self.confirm_gate
+                t.status = TrackStatus.CONFIRMED if good else TrackStatus.TENTATIVE
+                snaps.append(self._snapshot(t, ui, j, objs[j], dj))
+                live.append(t)
+            else:
+                t.x, t.P = Xp[i], Pp[i]  # zero Kalman gain: propagation only
+                t.misses += 1
+                dj = None
+                if ui > cfg.remove_factor * self.u_inf:
+                    t.status = TrackStatus.REMOVED
+                    removed.append(self._snapshot(t, ui, None, None, None))
+                    continue
+                if t.status is TrackStatus.CONFIRMED and ui >= confirm_u:
+                    t.status = TrackStatus.TENTATIVE
+                snaps.append(self._snapshot(t, ui, None, None, None))
+                live.append(t)
+        for j in range(n_obs):
+            if owner[j] >= 0:
+                assignment[j] = self._tracks[owner[j]].track_id
+        created = []
+        for j in range(n_obs):
+            if owner[j] >= 0:
+                continue
+            x0 = np.zeros(STATE_DIM)
+            x0[list(OBSERVED)] = z[j]
+            x0[8] = z[j, 4]
+            t = _Track(self._next_id, x0, self.P0.copy(), TrackStatus.TENTATIVE, self._frame)
+            self._next_id += 1
+            u0 = self.uncertainty_of(self.P0)
+            snaps.append(self._snapshot(t, u0, j, objs[j], 0.0))
+            live.append(t)
+            assignment[j] = t.track_id
+            created.append(t.track_id)
+        self._tracks = live
+        order = np.argsort([s.track_id for s in snaps], kind="stable")
+        return LowLevelResult(self._frame, tuple(snaps[k] for k in order), tuple(removed),
+                              tuple(assignment), tuple(created))
+
+    def _snapshot(self, t: _Track, u: float, obs: int | None, blob: Any,
+                  d2: float | None) -> LowLevelTrack:
+        e = state_ellipse(t.x)
+        return LowLevelTrack(track_id=t.track_id, status=t.status, state=_ro(t.x),
+                             covariance=_ro(t.P), ellipse=e, box=ellipse_box(e),
+                             observation=obs, blob=blob, age=t.age, hits=t.hits,
+                             misses=t.misses, uncertainty=u, uncertainty_ratio=u / self.u_inf,
+                             d2=d2, first_frame=t.first_frame)
