@@ -22,8 +22,8 @@ a record: ``<box>`` → ``box`` (``xtl ytl xbr ybr`` corners), ``<polygon>`` →
 ``source`` is ``interpolated`` for ``keyframe="0"``, ``manual`` otherwise); ``z_order`` and
 ``rotation`` (when not 0) → ``cvat.z_order`` / ``cvat.rotation``; shape ``<attribute>`` s →
 ``cvat.attr.{name}``. A shape with ``outside="1"`` makes *no* record; its frame is kept in
-the target attribute ``cvat.outside`` (space-separated frames) so that the writer emits the
-same outside markers (with the geometry of the record before them, as CVAT does).
+the target attribute ``cvat.outside`` (space-separated frames; empty when the track has
+none) so that the writer emits the same outside markers (with the geometry of the record before them, as CVAT does).
 Frames are CVAT's 0-based task frames (``first_frame`` 0); ``<size>`` → ``n_frames``;
 ``<original_size>`` → width/height; the task's ``id``, ``mode``, ``overlap``,
 ``start_frame``, ``stop_frame``, ``frame_filter`` and the label names are kept as
@@ -208,8 +208,8 @@ def _read_track(tr, tid: int, path) -> tuple[Target, list[TargetRecord]]:
             frame=frame, target_id=tid, kind=Kind.SINGLE, occluded=occluded, keyframe=keyframe,
             source=Source.MANUAL if keyframe else Source.INTERPOLATED,
             attributes=attrs(r_attrs), **geom)))
-    if outside:
-        t_attrs[C + "outside"] = " ".join(str(f) for f in sorted(outside))
+    # always set (empty: the track had no outside marker) so the writer emits exactly these
+    t_attrs[C + "outside"] = " ".join(str(f) for f in sorted(outside))
     return Target(tid, Kind.SINGLE, label=tr.get("label", ""), attributes=attrs(t_attrs)), records
 
 

@@ -203,8 +203,8 @@ def _poly(el, path) -> Polygon:
 
 
 def _attrs_in(parent, tag: str = "attr"):
-    # names and values are strings already (the schema requires both)
-    return tuple(sorted((a.get("name"), a.get("value")) for a in parent.iterchildren(tag)))
+    # document order, as written (Attrs are normally sorted; an unsorted tuple survives too)
+    return tuple((a.get("name"), a.get("value")) for a in parent.iterchildren(tag))
 
 
 def from_tree(tree: etree._ElementTree, path: str, *, check_schema: bool = True) -> Annotation:

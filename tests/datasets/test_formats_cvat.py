@@ -1,0 +1,191 @@
+"""CVAT for video 1.1: tracks with boxes/polygons, outside/occluded/keyframe, lossless
+import/export."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord
+from hmtt.datasets.formats import cvat, detect_format, load_annotation, save_annotation
+from hmtt.errors import FormatError
+from hmtt.geometry import Box, Polygon
+
+CVAT = b"""<?xml version="1.0" encoding="utf-8"?>
+<annotations>
+  <version>1.1</version>
+  <meta>
+    <task>
+      <id>12</id>
+      <name>walkers</name>
+      <size>10</size>
+      <mode>interpolation</mode>
+      <overlap>5</overlap>
+      <start_frame>0</start_frame>
+      <stop_frame>9</stop_frame>
+      <created>2024-01-01 00:00:00</created>
+      <labels>
+        <label><name>person</name><attributes/></label>
+        <label><name>bag</name></label>
+      </labels>
+      <original_size><width>384</width><height>288</height></original_size>
+    </task>
+    <dumped>2024-01-02 00:00:00</dumped>
+  </meta>
+  <track id="0" label="person" source="manual">
+    <box frame="0" outside="0" occluded="0" keyframe="1" xtl="10.00" ytl="20.00" xbr="30.00" ybr="80.00" z_order="0">
+      <attribute name="pose">walking</attribute>
+    </box>
+    <box frame="1" outside="0" occluded="1" keyframe="0" xtl="12.50" ytl="20.00" xbr="32.50" ybr="80.00" z_order="0">
+      <attribute name="pose">walking</attribute>
+    </box>
+    <box frame="2" outside="0" occluded="0" keyframe="1" xtl="15.00" ytl="21.00" xbr="35.00" ybr="81.00" z_order="1">
+      <attribute name="pose">standing</attribute>
+    </box>
+    <box frame="3" outside="1" occluded="0" keyframe="1" xtl="15.00" ytl="21.00" xbr="35.00" ybr="81.00" z_order="1">
+      <attribute name="pose">standing</attribute>
+    </box>
+    <box frame="6" outside="0" occluded="0" keyframe="1" xtl="40.25" ytl="21.00" xbr="60.00" ybr="81.00" z_order="0">
+      <attribute name="pose">walking</attribute>
+    </box>
+    <box frame="7" outside="1" occluded="0" keyframe="1" xtl="40.25" ytl="21.00" xbr="60.00" ybr="81.00" z_order="0">
+      <attribute name="pose">walking</attribute>
+    </box>
+  </track>
+  <track id="4" label="bag" source="auto" group_id="2">
+    <polygon frame="2" outside="0" occluded="0" keyframe="1" points="1.00,2.00;5.00,2.00;3.00,6.50" z_order="0">
+    </polygon>
+    <polygon frame="3" outside="0" occluded="1" keyframe="1" points="2.00,2.00;6.00,2.00;4.00,6.50" z_order="0">
+    </polygon>
+  </track>
+</annotations>
+"""
+
+_SHAPE_RE = re.compile(r'<(box|polygon) ([^>]*?)/?>')
+_ATTR_RE = re.compile(r'(\w+)="([^"]*)"')
+
+
+def _shapes(text: str) -> list[tuple]:
+    """Independent reading of every shape: (track id, shape, attributes as numbers where
+    numeric, shape attributes), by regular expressions."""
+    out = []
+    for tid, label, body in re.findall(r'<track id="(\d+)" label="([^"]*)"[^>]*>(.*?)</track>',
+                                       text, re.S):
+        for m in re.finditer(r'<(box|polygon) ([^>]*?)(/>|>(.*?)</\1>)', body, re.S):
+            a = dict(_ATTR_RE.findall(m.group(2)))
+            for k in ("xtl", "ytl", "xbr", "ybr"):
+                if k in a:
+                    a[k] = float(a[k])
+            if "points" in a:
+                a["points"] = tuple(tuple(float(v) for v in p.split(",")) for p in a["points"].split(";"))
+            sub = tuple(re.findall(r'<attribute name="([^"]*)">([^<]*)</attribute>', m.group(4) or ""))
+            out.append((int(tid), label, m.group(1), tuple(sorted(a.items())), sub))
+    return sorted(out)
+
+
+def test_read_cvat_video(tmp_path):
+    p = tmp_path / "annotations.xml"
+    p.write_bytes(CVAT)
+    assert detect_format(p) == "cvat"
+    ann = load_annotation(p)
+    s = ann.sequence
+    assert (s.name, s.width, s.height, s.first_frame, s.n_frames) == ("walkers", 384, 288, 0, 10)
+    assert [r.frame for r in ann.track(0)] == [0, 1, 2, 6]  # outside frames 3 and 7: no record
+    r0, r1, r2, r6 = ann.track(0)
+    assert r0.box == Box(10, 20, 20, 60) and r0.keyframe and r0.source == Source.MANUAL
+    assert r1.occluded and not r1.keyframe and r1.source == Source.INTERPOLATED
+    assert r2.attribute("cvat.z_order") == "1" and r2.attribute("cvat.attr.pose") == "standing"
+    assert r6.box == Box(40.25, 21, 19.75, 60)
+    t0 = ann.target(0)
+    assert t0.label == "person" and dict(t0.attributes)["cvat.outside"] == "3 7"
+    t4 = ann.target(4)
+    assert dict(t4.attributes) == {"cvat.source": "auto", "cvat.group_id": "2", "cvat.outside": ""}
+    b2, b3 = ann.track(4)
+    assert b2.contour == Polygon(((1, 2), (5, 2), (3, 6.5))) and b2.box is None
+    assert b3.occluded
+    assert dict(ann.attributes)["cvat.task.overlap"] == "5"
+    assert ann.stats() == {"frames": 5, "first_frame": 0, "last_frame": 6, "targets": 2,
+                           "groups": 0, "objects": 6, "group_records": 0, "events": 0}
+
+
+def test_export_is_lossless(tmp_path):
+    p = tmp_path / "annotations.xml"
+    p.write_bytes(CVAT)
+    ann = load_annotation(p)
+    out = tmp_path / "out.cvat.xml"
+    assert save_annotation(ann, out) == []
+    assert detect_format(out) == "cvat"
+    assert load_annotation(out) == ann
+    # every shape (outside markers included) is written back with the same values
+    assert _shapes(out.read_text()) == _shapes(CVAT.decode())
+    text = out.read_text()
+    assert "<overlap>5</overlap>" in text and "<id>12</id>" in text
+    assert "<name>bag</name>" in text and "created" not in text
+    # ... and through hmtt XML as well
+    h = tmp_path / "gt.xml"
+    save_annotation(ann, h)
+    out2 = tmp_path / "out2.cvat.xml"
+    save_annotation(load_annotation(h), out2)
+    assert out2.read_bytes() == out.read_bytes()
+
+
+def test_outside_markers_are_derived_for_other_annotations(tmp_path):
+    ann = Annotation(
+        sequence=SequenceInfo(first_frame=1, n_frames=6),
+        targets=(Target(3, label="person"),),
+        records=(TargetRecord(1, 3, box=Box(0, 0, 2, 2)), TargetRecord(2, 3, box=Box(1, 0, 2, 2)),
+                 TargetRecord(5, 3, box=Box(4, 0, 2, 2), keyframe=False,
+                              source=Source.INTERPOLATED),
+                 TargetRecord(6, 3, box=Box(5, 0, 2, 2))))
+    out = tmp_path / "o.xml"
+    dropped = save_annotation(ann, out, "cvat")
+    assert any("CVAT frame 0" in d for d in dropped)
+    shapes = [(a[0][1], a) for *_, a, _ in _shapes(out.read_text())]
+    frames = [(dict(a)["frame"], dict(a)["outside"]) for _, a in shapes]
+    # records at CVAT frames 0,1,4,5; an outside marker at 2 (gap); none after 5 (last frame)
+    assert sorted(frames, key=lambda f: int(f[0])) == [("0", "0"), ("1", "0"), ("2", "1"),
+                                                        ("4", "0"), ("5", "0")]
+    back = load_annotation(out)
+    assert [r.frame for r in back.track(3)] == [0, 1, 4, 5]
+    assert [r.keyframe for r in back.track(3)] == [True, True, False, True]
+
+
+@pytest.mark.parametrize("shape, words, element", [
+    ('<box frame="0" outside="0" occluded="0" keyframe="1" xtl="5" ytl="0" xbr="1" ybr="1"/>',
+     "reversed", "box"),
+    ('<box frame="0" outside="2" occluded="0" keyframe="1" xtl="0" ytl="0" xbr="1" ybr="1"/>',
+     "0 or 1", "box"),
+    ('<box frame="-1" outside="0" occluded="0" keyframe="1" xtl="0" ytl="0" xbr="1" ybr="1"/>',
+     ">= 0", "box"),
+    ('<polygon frame="0" outside="0" occluded="0" keyframe="1" points="0,0;1,1"/>',
+     "at least 3", "polygon"),
+    ('<points frame="0" outside="0" occluded="0" keyframe="1" points="0,0"/>',
+     "not supported", "points"),
+])
+def test_bad_shapes_are_located(tmp_path, shape, words, element):
+    p = tmp_path / "bad.xml"
+    p.write_bytes(f'<annotations>\n<version>1.1</version>\n<track id="0" label="p">\n{shape}\n'
+                  '</track>\n</annotations>\n'.encode())
+    with pytest.raises(FormatError) as ei:
+        load_annotation(p, "cvat")
+    assert (ei.value.line, ei.value.element) == (4, element)
+    assert words in str(ei.value)
+
+
+def test_cvat_for_images_is_refused_clearly(tmp_path):
+    p = tmp_path / "img.xml"
+    p.write_bytes(b'<annotations><version>1.1</version>\n<image id="0" name="a.jpg"/></annotations>')
+    with pytest.raises(FormatError) as ei:
+        load_annotation(p)
+    assert "CVAT for video 1.1" in str(ei.value) and ei.value.line == 2
+
+
+def test_groups_are_not_written(tmp_path):
+    ann = Annotation(records=(TargetRecord(0, 1, box=Box(0, 0, 1, 1)),
+                              TargetRecord(0, 0, kind=Kind.GROUP, box=Box(0, 0, 2, 2))))
+    dropped = cvat.losses(ann)
+    assert any("group" in d for d in dropped)
+    out = tmp_path / "o.xml"
+    cvat.write(ann, out)
+    assert load_annotation(out).target_ids(Kind.GROUP) == []
