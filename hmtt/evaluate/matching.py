@@ -223,6 +223,17 @@ def _check_inputs(gt: Annotation, pred: Annotation, gt_recs: tuple, pred_recs: t
             warnings.warn(f"{what}: {len(zero)} record(s) with zero area (first: frame "
                           f"{recs[k].frame}, id {recs[k].target_id}); they can never be matched.",
                           EvaluationWarning, stacklevel=3)
+    for what, a in (("ground truth", gt), ("result", pred)):
+        known = set(a.target_ids(Kind.SINGLE))
+        groups = set(a.target_ids(Kind.GROUP))
+        bad_ev = [e for e in a.events if any(t not in known for t in (*e.targets, *e.partners))
+                  or (e.group is not None and e.group not in groups)]
+        if bad_ev:
+            e = bad_ev[0]
+            warnings.warn(f"{what}: {len(bad_ev)} event(s) name ids without any track (first: "
+                          f"{e.kind.value} at frame {e.frame}, targets {list(e.targets)}); they "
+                          "cannot be paired and count as missed / spurious.",
+                          EvaluationWarning, stacklevel=3)
     # frame ranges
     if gs.n_frames is not None and pred_recs:
         lo, hi = gs.first_frame, gs.first_frame + gs.n_frames - 1

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hmtt.annotations import Annotation, Event, Kind, SequenceInfo, Target, TargetRecord, attrs
-from hmtt.evaluate import EvalConfig, Extent, score
+from hmtt.evaluate import EvalConfig, EvaluationWarning, Extent, score
 from hmtt.evaluate.thesis import broken_ids, identity_runs
 from hmtt.geometry import Box, Polygon
 
@@ -157,7 +157,8 @@ def test_events_matched_by_kind_and_mapping_with_offsets():
                events=[Event("entering", 7, (7,)), Event("grouping", 22, (8, 7), partners=(8,)),
                        Event("exiting", 30, (7,)),  # wrong target: spurious, and 2's exit missed
                        Event("entering", 9, (9,))])  # unknown id: spurious
-    ev = score(gt, pred).to_json_dict()["events"]
+    with pytest.warns(EvaluationWarning, match="ids without any track"):
+        ev = score(gt, pred).to_json_dict()["events"]
     assert (ev["annotated"], ev["computed"], ev["matched"], ev["missed"], ev["spurious"]) == (3, 4, 2, 1, 2)
     matched = [p for p in ev["pairs"] if p["gt_frame"] is not None and p["result_frame"] is not None]
     assert [(p["kind"], p["offset"]) for p in matched] == [("entering", 2), ("grouping", 2)]
