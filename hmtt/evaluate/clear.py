@@ -285,14 +285,12 @@ def clear_motmetrics(fd: FrameData, config: EvalConfig) -> ClearResult:
     msw = (m.Type == "SWITCH").to_numpy(bool)
     gt_tracked = np.zeros(len(fd.gt_index), bool)
     pred_matched = np.zeros(len(fd.pred_index), bool)
-    # record positions: (slot, identity) -> row
-    gkey = np.searchsorted(fd.gt_frame, fd.frames[slot]) if len(slot) else slot
+    # which records were matched: find each matched identity among its frame's records
     for arr, start, index, ids in ((gt_tracked, fd.gt_start, fd.gt_index, mg),
                                    (pred_matched, fd.pred_start, fd.pred_index, mp)):
         for k in range(len(slot)):
             a, b = start[slot[k]], start[slot[k] + 1]
             arr[a + int(np.nonzero(index[a:b] == ids[k])[0][0])] = True
-    del gkey
     _, _, _, id_map = identity_counts(fd, config.threshold)
     n_matches = int(row["num_matches"]) + int(row["num_switches"])
     return ClearResult(

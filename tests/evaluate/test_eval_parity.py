@@ -178,3 +178,25 @@ def test_hota_empty_result_and_no_overlap():
     h = hota(build_frames(gt, far, cfg), cfg.alphas)
     assert h.mean("HOTA") == 0.0 and h.mean("DetA") == 0.0
     assert h.FN.tolist() == [2.0] * 19 and h.FP.tolist() == [2.0] * 19
+
+
+@pytest.mark.parametrize("match", ["centre-distance", "ellipse-overlap"])
+def test_hota_matches_trackeval_for_other_similarities(match):
+    """HOTA only reads the similarity matrices: drive TrackEval with ours."""
+    pytest.importorskip("trackeval")
+    rng = np.random.default_rng(7)
+    gt, pred = case_arrays(rng, n_frames=30, n_targets=4)
+    cfg = EvalConfig(match=match)
+    fd = build_frames(from_arrays(gt[:, 0], gt[:, 1], gt[:, 2:]),
+                      from_arrays(pred[:, 0], pred[:, 1], pred[:, 2:]), cfg)
+    data = {"gt_ids": [fd.gt_ids_at(t) for t in range(fd.n_frames)],
+            "tracker_ids": [fd.pred_ids_at(t) for t in range(fd.n_frames)],
+            "similarity_scores": list(fd.sims), "num_timesteps": fd.n_frames,
+            "num_gt_ids": len(fd.gt_labels), "num_tracker_ids": len(fd.pred_labels),
+            "num_gt_dets": len(fd.gt_index), "num_tracker_dets": len(fd.pred_index)}
+    te_h, te_i, _ = _trackeval_metrics(data)
+    h = hota(fd, cfg.alphas)
+    for name in ("HOTA", "DetA", "AssA", "LocA", "AssRe", "AssPr"):
+        np.testing.assert_allclose(getattr(h, name), te_h[name], atol=TOL, rtol=0, err_msg=name)
+    r = clear_native(fd, cfg)
+    assert (r.IDTP, r.IDFN, r.IDFP) == (te_i["IDTP"], te_i["IDFN"], te_i["IDFP"])
