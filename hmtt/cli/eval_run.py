@@ -77,13 +77,17 @@ def available_trackers() -> list[str]:
     return sorted(_registry())
 
 
-def _run_tracker(name: str, sequence, *, quiet: bool) -> TrackerRun:
+def _check_tracker(name: str) -> Callable:
     reg = _registry()
     if name not in reg:
         names = ", ".join(sorted(reg)) or "none (no tracker is installed yet)"
         raise HmttError(f"unknown tracker {name!r}; available trackers: {names}. To score "
                         "another tracker's output, pass it with --pred.")
-    out = reg[name](sequence, quiet=quiet)
+    return reg[name]
+
+
+def _run_tracker(name: str, sequence, *, quiet: bool) -> TrackerRun:
+    out = _check_tracker(name)(sequence, quiet=quiet)
     if isinstance(out, Annotation):
         return TrackerRun(out)
     if isinstance(out, TrackerRun):
@@ -514,6 +518,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from hmtt.datasets import open_sequence
 
     config = _eval_config(args)
+    if not args.pred:
+        _check_tracker(args.tracker or "hmtt")  # before the (possibly long) sequence opening
     sequence = open_sequence(args.sequence)
     gt, gt_path = _load_gt(args, sequence)
     timings: dict[str, float] = {}
@@ -578,14 +584,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> None:
     """Add ``run``, ``demo`` and ``compare`` to ``hmtt-eval``'s subcommands."""
-    trackers = ", ".join(available_trackers()) or "none installed yet"
-
     p = subparsers.add_parser(
         "run", help="run a tracker on a sequence, score it, write report and recording",
-        description="Run a tracker on SEQUENCE (or take another tracker's results with "
-                    "--pred), score against the ground truth and write DIR/metrics.json, "
-                    "DIR/metrics.csv, DIR/report.html and DIR/recording.rrd.\n\nSEQUENCE is "
-                    f"{SEQUENCE_HELP}.\nTrackers: {trackers}.",
+        description="Run a tracker on SEQUENCE (or take another tracker's results with\n"
+                    "--pred), score against the ground truth and write DIR/metrics.json,\n"
+                    "DIR/metrics.csv, DIR/report.html and DIR/recording.rrd.\n\n"
+                    "SEQUENCE is an image folder, a video file, a MOTChallenge folder, a\n"
+                    "folder written by `hmtt-data synth`, or synth:SCENARIO[:SEED].\n"
+                    "An unknown --tracker name lists the installed trackers.",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sequence", metavar="SEQUENCE", help=SEQUENCE_HELP)
     p.add_argument("--gt", help="ground-truth file (default: the sequence's own)")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -211,6 +212,30 @@ def test_compare_command(tmp_path, capsys):
     assert [r["name"] for r in info["runs"]] == ["a", "b"]
     assert (tmp_path / "c" / "report.html").is_file()
     assert _eval_main(["compare", str(tmp_path / "missing"), "--out", str(tmp_path / "c")]) == 1
+
+
+@pytest.mark.skipif(not Path("/usr/bin/chromium").exists(),
+                    reason="headless check needs /usr/bin/chromium (apt-get install chromium)")
+def test_run_report_opens_in_headless_chromium(tmp_path, capsys):
+    import subprocess
+    import tempfile
+
+    seq, pred = _mot_folder(tmp_path, n=6)
+    out = tmp_path / "out"
+    assert _eval_main(["run", str(seq), "--pred", str(pred), "--out", str(out), "-q",
+                       "--no-recording"]) == 0
+    capsys.readouterr()
+    with tempfile.TemporaryDirectory() as profile:
+        proc = subprocess.run(
+            ["/usr/bin/chromium", "--headless", "--no-sandbox", "--disable-gpu",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             "--no-first-run", f"--user-data-dir={profile}", "--enable-logging=stderr",
+             "--v=0", "--dump-dom", (out / "report.html").as_uri()],
+            capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert [ln for ln in proc.stderr.splitlines() if ":CONSOLE" in ln] == []
+    assert '<table id="summary-table">' in proc.stdout
+    assert not (out / "recording.rrd").exists()
 
 
 @pytest.mark.parametrize("cmd", ["run", "demo", "compare"])
