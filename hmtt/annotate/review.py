@@ -2,17 +2,20 @@
 
 Checks, each giving :class:`Issue` s:
 
-* ``id-jump`` — a target's centre moves more than ``jump_factor`` × the larger side of its
-  box between consecutive frames (people move a few pixels per frame; a jump is usually
-  two ids exchanged, fixed with ``swap``);
+* ``id-jump`` — a target's centre moves more than ``jump_factor`` × the smaller side of
+  its box (a person's width) and more than ``min_jump`` pixels between consecutive frames
+  (people move a few pixels per frame; a jump is usually two ids exchanged, fixed with
+  ``swap``); boxes touching the image border (cut, so their centre moves as the target
+  enters) are not checked;
 * ``outside-image`` — a record whose box does not meet the image at all;
   ``centre-outside`` — its centre lies outside the image;
 * ``identical-boxes`` — two ids of one namespace whose boxes overlap with IoU ≥
   ``identical_iou`` in a frame (a duplicated target);
 * ``unmarked-gap`` — missing frames inside a track that no ``outside`` mark explains;
 * ``event-target-absent`` — an event naming a target (or group) with no record at the
-  event's frame (for ``exiting`` and ``removed`` the frame before also counts), or a
-  target that is not declared;
+  event's frame or, for an interval event, anywhere in its interval (for ``exiting``,
+  ``removed`` and ``dissolving`` the frame before also counts), or a target that is not
+  declared;
 * ``unreviewed`` — tracker-made records not yet accepted (information only).
 """
 
@@ -37,13 +40,16 @@ SEVERITIES = ("error", "warning", "info")
 class ReviewConfig:
     """Thresholds of the review checks."""
 
-    jump_factor: float = 0.5  # id jump: centre displacement > this × max(box w, h) in one frame
+    jump_factor: float = 0.5  # id jump: centre displacement > this × min(box w, h) in one frame
+    min_jump: float = 8.0  # ... and by more than this many pixels
     identical_iou: float = 0.95  # two ids whose boxes overlap at least this much
     report_unreviewed: bool = True  # list tracker-made records still to review
 
     def __post_init__(self) -> None:
         if not self.jump_factor > 0:
             raise ValueError(f"jump_factor must be > 0. Got {self.jump_factor}.")
+        if not self.min_jump >= 0:
+            raise ValueError(f"min_jump must be >= 0. Got {self.min_jump}.")
         if not 0.0 < self.identical_iou <= 1.0:
             raise ValueError(f"identical_iou must be in (0, 1]. Got {self.identical_iou}.")
 
@@ -79,6 +85,13 @@ def _box(r):
         return None
 
 
+def _at_border(box, W: int, H: int) -> bool:
+    """Whether a box touches or crosses the image border (a target entering or leaving:
+    its box is cut, so its centre moves as it grows)."""
+    x1, y1, x2, y2 = box.xyxy
+    return x1 <= 1.0 or y1 <= 1.0 or x2 >= W - 1.0 or y2 >= H - 1.0
+
+
 def _runs(frames: list[int]) -> list[tuple[int, int]]:
     out: list[tuple[int, int]] = []
     for f in frames:
@@ -104,8 +117,10 @@ def review(ann: Annotation, config: ReviewConfig | None = None) -> list[Issue]:
             if b.frame == a.frame + 1 and ba is not None and bb is not None:
                 (xa, ya), (xb, yb) = ba.centre, bb.centre
                 step = math.hypot(xb - xa, yb - ya)
-                size = max(ba.w, ba.h, bb.w, bb.h)
-                if size > 0 and step > cfg.jump_factor * size:
+                size = max(min(ba.w, ba.h), min(bb.w, bb.h))
+                clipped = W > 0 and H > 0 and (_at_border(ba, W, H) or _at_border(bb, W, H))
+                if (not clipped and size > 0 and step > cfg.jump_factor * size
+                        and step > cfg.min_jump):
                     issues.append(Issue("id-jump", "error", b.frame, (t.target_id,), t.kind,
                                         f"{who} moves {step:.1f} px from frame {a.frame} "
                                         f"(box size {size:.0f} px): an id switch?"))
@@ -154,8 +169,11 @@ def review(ann: Annotation, config: ReviewConfig | None = None) -> list[Issue]:
         wanted = [(Kind.SINGLE, t) for t in e.targets + e.partners]
         if e.group is not None:
             wanted.append((Kind.GROUP, e.group))
-        frames = [e.frame] + ([e.frame - 1] if e.kind in (EventKind.EXITING,
-                                                          EventKind.REMOVED) else [])
+        # an interval event needs the target somewhere in it; an ending event (exiting,
+        # removed, dissolving) may come the frame after the last record
+        frames = list(range(e.frame, (e.end_frame if e.end_frame is not None else e.frame) + 1))
+        if e.kind in (EventKind.EXITING, EventKind.REMOVED, EventKind.DISSOLVING):
+            frames.append(e.frame - 1)
         for kind, tid in wanted:
             if (kind, tid) not in declared:
                 issues.append(Issue("event-target-absent", "error", e.frame, (tid,), kind,

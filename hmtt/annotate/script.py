@@ -175,12 +175,13 @@ class EditContext:
     ``base_dir``: folder that relative file names (mask PNGs) are read from;
     ``sequence``: a callable returning the :class:`~hmtt.datasets.sequence.Sequence` the
     annotation belongs to (for ``propagate``), given the ``--sequence`` value or None;
-    ``quiet``: no progress bars.
+    ``quiet``: no progress bars; ``notes``: commands append what they did (for the CLI).
     """
 
     base_dir: Path = Path(".")
     sequence: Callable[[str | None], Any] | None = None
     quiet: bool = True
+    notes: list = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -485,7 +486,11 @@ def _run_interpolate(ann: Annotation, v: dict, ctx: EditContext) -> Annotation:
     from hmtt.annotate.interpolate import InterpolationConfig, interpolate
 
     cfg = InterpolationConfig(easing=v["easing"], max_gap=v["max_gap"])
-    return interpolate(ann, target_id=v["id"], frames=v["frames"], kind=v["kind"], config=cfg)
+    out = interpolate(ann, target_id=v["id"], frames=v["frames"], kind=v["kind"], config=cfg)
+    before = {(r.frame, r.kind, r.target_id): r for r in ann.records}
+    made = sum(1 for r in out.records if before.get((r.frame, r.kind, r.target_id)) != r)
+    ctx.notes.append(f"interpolate: {made} record(s) generated")
+    return out
 
 
 def _run_propagate(ann: Annotation, v: dict, ctx: EditContext) -> Annotation:
@@ -495,8 +500,13 @@ def _run_propagate(ann: Annotation, v: dict, ctx: EditContext) -> Annotation:
         raise AnnotationError("propagate needs the sequence's frames (none available here).")
     seq = ctx.sequence(v["sequence"])
     cfg = PropagationConfig(min_confidence=v["min_confidence"])
-    return propagate(ann, seq, v["id"], v["frame"], v["count"], kind=v["kind"],
-                     backward=v["backward"], config=cfg, quiet=ctx.quiet)
+    report: list = []
+    out = propagate(ann, seq, v["id"], v["frame"], v["count"], kind=v["kind"],
+                    backward=v["backward"], config=cfg, quiet=ctx.quiet, report=report)
+    r = report[0]
+    span = f" ({min(r.frames)}-{max(r.frames)})" if r.frames else ""
+    ctx.notes.append(f"propagate {v['id']}: {len(r.frames)} frame(s){span}, stopped: {r.stopped}")
+    return out
 
 
 def _positive_int(text: str) -> int:

@@ -39,8 +39,8 @@ def test_review_finds_each_kind_of_mistake():
     assert ("unreviewed", 3, (4,)) in got
     assert ("event-target-absent", 7, (1,)) in got           # 1 ends at 5
     assert ("event-target-absent", 7, (2,)) not in got       # exiting: present at 6
-    assert ("id-jump", 3, (4,)) in got                       # 150 -> 95 px
-    assert len(got) == 9
+    assert ("id-jump", 3, (4,)) not in got                   # boxes cut by the border
+    assert len(got) == 8
     # thresholds and marks silence them
     fixed = edits.mark_outside(ann, 2, (3, 5))
     assert ("unmarked-gap", 3, (2,)) not in checks(fixed)

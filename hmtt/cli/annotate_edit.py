@@ -1,0 +1,521 @@
+"""``hmtt-annotate`` editing subcommands: init, every edit command, apply, undo, redo, log,
+masks, review.
+
+Every edit subcommand is one line of the edit-script language
+(:mod:`hmtt.annotate.script`) with the annotation file first::
+
+    hmtt-annotate swap GT.xml 3 4 120        ≡  the script line  "swap 3 4 120"
+
+Each edit takes the file's lock, is journalled in ``GT.xml.journal`` and saved atomically
+before the command returns (:mod:`hmtt.annotate.store`); ``undo``/``redo`` walk the
+journal, ``log`` shows it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hmtt.cli._common import EXIT_FAIL, EXIT_OK, add_common, print_json
+
+__all__ = ["register"]
+
+_RAW = argparse.RawDescriptionHelpFormatter
+SEQUENCE_ATTR = "sequence"  # annotation attribute: the sequence spec given to init
+
+
+def _store(args):
+    from hmtt.annotate.store import AnnotationStore
+
+    return AnnotationStore(args.gt_file, format=getattr(args, "format", None),
+                           timeout=args.wait).open()
+
+
+def _add_store_args(p: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
+    p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
+                   help="wait this long for another editor's lock (default: fail at once)")
+    p.add_argument("--format", default=None, metavar="FORMAT",
+                   help="the file's format (hmtt, caviar, pets, mot, cvat); detected when "
+                        "omitted and kept when saving")
+    add_common(p, json_flag=json_flag)
+
+
+def _warn_losses(store) -> None:
+    for loss in store.last_losses:
+        print(f"hmtt-annotate: warning: the {store.format} format loses {loss}", file=sys.stderr)
+
+
+def _sequence_loader(gt_file: str, ann):
+    def load(spec: str | None):
+        from hmtt.datasets import open_sequence
+
+        spec = spec or dict(ann.attributes).get(SEQUENCE_ATTR)
+        if not spec:
+            from hmtt.errors import AnnotationError
+
+            raise AnnotationError(f"{gt_file}: no sequence recorded (init was not given one); "
+                                  "pass --sequence SEQUENCE.")
+        return open_sequence(spec)
+    return load
+
+
+def _context(args, store):
+    from hmtt.annotate.script import EditContext
+
+    return EditContext(base_dir=Path(args.gt_file).resolve().parent,
+                       sequence=_sequence_loader(args.gt_file, store.annotation),
+                       quiet=getattr(args, "quiet", True))
+
+
+def _report(args, store, entry_cmd: str, ctx, *, dry_run: bool = False) -> None:
+    from hmtt.annotate.codec import diff_summary
+
+    entries = store.entries()
+    last = entries[-1] if entries else {}
+    summary = diff_summary(last.get("diff", {})) if not dry_run else ""
+    if args.json:
+        print_json({"file": args.gt_file, "command": entry_cmd, "entry": last.get("n"),
+                    "changes": summary, "notes": list(ctx.notes) if ctx else [],
+                    "dry_run": dry_run, "losses": store.last_losses})
+        return
+    for n in (ctx.notes if ctx else []):
+        print(n)
+    if not args.quiet and not dry_run:
+        first = entry_cmd.splitlines()[0] if entry_cmd else ""
+        print(f"{args.gt_file}: entry {last.get('n')}: {first} ({summary})")
+
+
+# --------------------------------------------------------------------------- edit commands
+
+def _add_spec_args(p: argparse.ArgumentParser, spec) -> None:
+    for a in spec.args:
+        mv = a.metavar or a.name.upper().replace("-", "_")
+        helptext = a.help + (f" (one of {', '.join(a.choices)})" if a.choices else "")
+        if a.flag:
+            p.add_argument(f"--{a.name}", dest=a.dest, action="store_true", help=helptext)
+        elif a.option:
+            p.add_argument(f"--{a.name}", dest=a.dest, metavar=mv, default=None,
+                           action="append" if a.multi else "store", help=helptext)
+        elif a.rest:
+            p.add_argument(a.dest, metavar=mv, nargs="*", help=helptext)
+        elif a.optional:
+            p.add_argument(a.dest, metavar=mv, nargs="?", default=None, help=helptext)
+        else:
+            p.add_argument(a.dest, metavar=mv, help=helptext)
+
+
+def _edit_parser(sub, spec, name: str) -> None:
+    desc = spec.help[0].upper() + spec.help[1:] + "."
+    if spec.example:
+        desc += f"\n\nScript line example:\n    {spec.example}"
+    desc += ("\n\nThe edit is journalled (undo with 'hmtt-annotate undo') and saved "
+             "atomically before the command returns.")
+    p = sub.add_parser(name, help=spec.help, description=desc, formatter_class=_RAW)
+    p.add_argument("gt_file", metavar="GT", help="the annotation file")
+    _add_spec_args(p, spec)
+    _add_store_args(p)
+    p.set_defaults(func=_cmd_edit, spec_name=spec.name)
+
+
+def _cmd_edit(args) -> int:
+    from hmtt.annotate.script import command_from_raw
+
+    from hmtt.annotate.script import COMMANDS
+
+    spec = COMMANDS[args.spec_name]
+    raw = {}
+    for a in spec.args:
+        v = getattr(args, a.dest)
+        raw[a.dest] = v
+    cmd = command_from_raw(spec.name, raw)
+    with _store(args) as store:
+        ctx = _context(args, store)
+        new = cmd.apply(store.annotation, ctx)
+        store.commit(new, cmd.text())
+        _warn_losses(store)
+        _report(args, store, cmd.text(), ctx)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- init
+
+INIT_HELP = """Create a new annotation file for a sequence, with a fresh journal.
+
+SEQUENCE is anything hmtt-data accepts (an image folder, a video, a MOTChallenge folder,
+a hmtt-data synth folder, synth:SCENARIO[:SEED]); its size, frame rate and frame numbers
+go into the file, and its spec is kept (attribute 'sequence') for propagate.
+
+  --from FILE          import an existing ground truth in any supported format
+  --from-tracker NAME  pre-annotate with one of our trackers (records marked tracker-made,
+                       listed by review until accepted)
+  --from-sequence-gt   import the sequence's own ground truth (a synthetic scene's exact
+                       one, a MOTChallenge gt/gt.txt, a hmtt-data synth folder's gt.xml)
+  (none of them)       an empty annotation"""
+
+
+def _run_tracker(name: str, seq, quiet: bool):
+    from hmtt.annotations import Source
+    from hmtt.errors import HmttError
+
+    try:
+        import hmtt.pipeline as pipeline  # type: ignore[import-not-found]
+        reg = dict(getattr(pipeline, "TRACKERS", None) or {})
+    except ImportError:
+        reg = {}
+    if name not in reg:
+        names = ", ".join(sorted(reg)) or "none (no tracker is installed yet)"
+        raise HmttError(f"unknown tracker {name!r}; available trackers: {names}.")
+    out = reg[name](seq, quiet=quiet)
+    result = out if hasattr(out, "records") else getattr(out, "result", None)
+    if result is None or not hasattr(result, "records"):
+        raise HmttError(f"tracker {name!r} returned {type(out).__name__}, not an annotation.")
+    return result.with_records(r.replace(source=Source.TRACKER, keyframe=True)
+                               for r in result.records)
+
+
+def _cmd_init(args) -> int:
+    import os
+
+    from hmtt.annotate import edits
+    from hmtt.annotate.store import AnnotationStore
+    from hmtt.annotations import Annotation, Provenance
+    from hmtt.datasets import open_sequence
+    from hmtt.errors import AnnotationError
+
+    if sum(map(bool, (args.from_file, args.from_tracker, args.from_sequence_gt))) > 1:
+        raise AnnotationError("give one of --from, --from-tracker, --from-sequence-gt.")
+    seq = open_sequence(args.sequence)
+    info = seq.info()
+    spec = args.sequence
+    if os.path.exists(spec):
+        spec = str(Path(spec).resolve())
+    if args.from_file:
+        from hmtt.datasets.formats import load_annotation
+
+        ann = load_annotation(args.from_file, args.from_format)
+        ann = ann.replace(sequence=info)
+        source = f"--from {args.from_file}"
+    elif args.from_sequence_gt:
+        ann = seq.ground_truth()
+        if ann is None:
+            raise AnnotationError(f"{args.sequence}: the sequence carries no ground truth.")
+        ann = ann.replace(sequence=info)
+        source = "--from-sequence-gt"
+    elif args.from_tracker:
+        ann = _run_tracker(args.from_tracker, seq, args.quiet).replace(sequence=info)
+        source = f"--from-tracker {args.from_tracker}"
+    else:
+        from hmtt import __version__
+
+        ann = Annotation(info, provenance=Provenance("hmtt-annotate", __version__))
+        source = "(empty)"
+    ann = edits.set_attribute(ann, SEQUENCE_ATTR, spec)
+    command = f"init {args.sequence} {source}"
+    store = AnnotationStore.create(args.out, ann, command=command, format=args.format,
+                                   overwrite=args.force)
+    try:
+        _warn_losses(store)
+        stats = store.annotation.stats()
+        if args.json:
+            print_json({"file": args.out, "format": store.format, "sequence": info.name,
+                        "frames": info.n_frames, "source": source, **{
+                            f"gt_{k}": v for k, v in stats.items()}})
+        elif not args.quiet:
+            print(f"{args.out}: new {store.format} annotation of {info.name} ({info.n_frames} "
+                  f"frames, {info.width}x{info.height}), {stats['objects']} records from {source}")
+    finally:
+        store.close()
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- apply
+
+APPLY_HELP = """Apply a script of edit commands (one per line, '#' comments) as ONE journal
+entry: the whole script is checked first, then applied; if a line fails nothing is saved.
+EDITS '-' reads the script from standard input.
+
+Lines are the edit subcommands without the file, e.g.
+    swap 3 4 120
+    set-region 3 80 ellipse 120.5 88 60 24 90
+    interpolate 3 --frames 80-90 --easing smooth
+See annotate/README.md for the language and annotate/examples/ for a session."""
+
+
+def _cmd_apply(args) -> int:
+    from hmtt.annotate.script import apply_commands, parse_script
+
+    if args.edits == "-":
+        text, source = sys.stdin.read(), "<stdin>"
+    else:
+        try:
+            text = Path(args.edits).read_text(encoding="utf-8")
+        except OSError as exc:
+            from hmtt.errors import FormatError
+
+            raise FormatError(f"cannot read the script: {exc.strerror or exc}",
+                              path=args.edits) from None
+        source = args.edits
+    commands = parse_script(text, source=source)
+    with _store(args) as store:
+        ctx = _context(args, store)
+        if args.dry_run:
+            # a dry run needs no lock-free path: it simply never commits
+            apply_commands(store.annotation, commands, ctx)
+            if args.json:
+                print_json({"file": args.gt_file, "commands": len(commands),
+                            "notes": ctx.notes, "dry_run": True})
+            else:
+                for n in ctx.notes:
+                    print(n)
+                print(f"{source}: {len(commands)} command(s) apply cleanly (dry run, nothing "
+                      "saved)")
+            return EXIT_OK
+        new = apply_commands(store.annotation, commands, ctx)
+        body = "\n".join(c.text() for c in commands)
+        entry_cmd = f"# apply {source}\n{body}"
+        store.commit(new, entry_cmd)
+        _warn_losses(store)
+        _report(args, store, entry_cmd, ctx)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- undo / redo / log
+
+def _cmd_undo(args) -> int:
+    with _store(args) as store:
+        done = store.undo(args.steps) if args.command == "undo" else store.redo(args.steps)
+        if args.json:
+            print_json({"file": args.gt_file, args.command: [
+                {"entry": e["n"], "command": e.get("command", "")} for e in done]})
+        elif not args.quiet:
+            for e in done:
+                first = e.get("command", "").splitlines()[0]
+                print(f"{args.gt_file}: {args.command} of entry {e['n']}: {first}")
+    return EXIT_OK
+
+
+LOG_HELP = """Show the journal of an annotation file: every init, edit (with what changed),
+undo and redo, newest last.
+
+  --script   print the edits in effect now (undone ones left out) as a replayable script
+  --events   list the file's events with their numbers (for 'event edit --index N')"""
+
+
+def _cmd_log(args) -> int:
+    from hmtt.annotate.codec import diff_summary
+    from hmtt.annotate.journal import Journal, undo_stacks
+    from hmtt.annotate.store import describe_entry, journal_path
+
+    if args.events:
+        from hmtt.datasets.formats import load_annotation
+
+        ann = load_annotation(args.gt_file, args.format)
+        rows = [{"index": i, "kind": e.kind.value, "frame": e.frame, "end_frame": e.end_frame,
+                 "targets": list(e.targets), "partners": list(e.partners), "group": e.group}
+                for i, e in enumerate(ann.events)]
+        if args.json:
+            print_json({"file": args.gt_file, "events": rows})
+        else:
+            for r in rows:
+                end = "" if r["end_frame"] is None else f"-{r['end_frame']}"
+                grp = "" if r["group"] is None else f" group {r['group']}"
+                print(f"#{r['index']:<4} {r['kind']:<14} frame {r['frame']}{end}  targets "
+                      f"{r['targets']} partners {r['partners']}{grp}")
+        return EXIT_OK
+    if not Path(args.gt_file).exists():
+        from hmtt.errors import AnnotationError
+
+        raise AnnotationError(f"{args.gt_file}: no such annotation file.")
+    entries, torn = Journal(journal_path(args.gt_file)).read()
+    done, undone = undo_stacks(entries)
+    if args.script:
+        by_n = {e["n"]: e for e in entries}
+        lines = []
+        for n in done:
+            cmd = by_n[n]["command"]
+            lines.extend(cmd.splitlines())
+        text = "\n".join(lines) + ("\n" if lines else "")
+        if args.json:
+            print_json({"file": args.gt_file, "script": text})
+        else:
+            sys.stdout.write(text)
+        return EXIT_OK
+    if args.json:
+        print_json({"file": args.gt_file, "entries": [
+            {k: e.get(k) for k in ("n", "op", "command", "t", "ref", "before", "after")}
+            | {"changes": diff_summary(e["diff"]) if "diff" in e else None}
+            for e in entries], "undoable": done, "redoable": undone, "torn_last_line": torn})
+        return EXIT_OK
+    for e in entries:
+        extra = f"   [{diff_summary(e['diff'])}]" if "diff" in e else ""
+        mark = " (undone)" if e["n"] in undone else ""
+        print(describe_entry(e) + extra + mark)
+    if torn:
+        print("(the last line was cut by a crash; it is dropped at the next edit)")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- masks / review
+
+MASKS_HELP = """Export per-target, per-frame mask PNGs in two sets (thesis §6.3, Fig. 6.22):
+OUT/full/    whole extent, occluded parts included (tracking evaluation)
+OUT/visible/ visible parts only: minus the occluded regions (segmentation evaluation)
+Files OUT/{full,visible}/{t|g}ID/FRAME.png (t a person, g a group; 8-bit, image size,
+255 inside) and OUT/index.json. A record's extent is its mask file, else its contour,
+else its ellipse, else its box."""
+
+
+def _cmd_masks(args) -> int:
+    from hmtt.annotate.masks import export_masks
+    from hmtt.annotate.script import _ids, parse_frames
+    from hmtt.datasets.formats import load_annotation
+
+    ann = load_annotation(args.gt_file, args.format)
+    width = height = None
+    if args.size:
+        try:
+            width, height = (int(v) for v in args.size.lower().split("x"))
+        except ValueError:
+            from hmtt.errors import AnnotationError
+
+            raise AnnotationError(f"--size must be WxH. Got {args.size!r}.") from None
+    index = export_masks(ann, args.out, width=width, height=height,
+                         base_dir=Path(args.gt_file).resolve().parent,
+                         frames=parse_frames(args.frames) if args.frames else None,
+                         targets=_ids(args.targets) if args.targets else None,
+                         quiet=args.quiet)
+    n = len(index["records"])
+    if args.json:
+        print_json({"out": args.out, "records": n, "files": 2 * n, "width": index["width"],
+                    "height": index["height"]})
+    elif not args.quiet:
+        print(f"{args.out}: {2 * n} mask PNGs ({n} records, full and visible sets)")
+    return EXIT_OK
+
+
+REVIEW_HELP = """List likely annotation mistakes:
+  id-jump              a centre moves > JUMP_FACTOR x box width between consecutive frames
+  outside-image        a box that does not meet the image; centre-outside: centre outside it
+  identical-boxes      two ids with (nearly) the same box in a frame
+  unmarked-gap         missing frames in a track without an 'outside' mark
+  event-target-absent  an event naming a target that has no record at its frame
+  unreviewed           tracker-made records not yet accepted (information)
+Exit code 0; with --strict, 1 when any error-level issue is found."""
+
+
+def _cmd_review(args) -> int:
+    from hmtt.annotate.review import ReviewConfig, review
+    from hmtt.datasets.formats import load_annotation
+
+    ann = load_annotation(args.gt_file, args.format)
+    try:
+        cfg = ReviewConfig(jump_factor=args.jump_factor, identical_iou=args.identical_iou,
+                           report_unreviewed=not args.no_unreviewed)
+    except ValueError as exc:
+        from hmtt.errors import ConfigError
+
+        raise ConfigError(str(exc)) from None
+    issues = review(ann, cfg)
+    counts = {s: sum(1 for i in issues if i.severity == s) for s in ("error", "warning", "info")}
+    if args.json:
+        print_json({"file": args.gt_file, "issues": [i.to_json() for i in issues],
+                    "counts": counts})
+    else:
+        for i in issues:
+            print(i.line())
+        if not args.quiet:
+            print(f"{args.gt_file}: {counts['error']} error(s), {counts['warning']} warning(s), "
+                  f"{counts['info']} note(s)")
+    return EXIT_FAIL if args.strict and counts["error"] else EXIT_OK
+
+
+# --------------------------------------------------------------------------- registration
+
+def register(subparsers) -> None:
+    """Add init, the edit commands, apply, undo, redo, log, masks and review."""
+    from hmtt.annotate.script import COMMANDS
+
+    p = subparsers.add_parser("init", help="create an annotation for a sequence",
+                              description=INIT_HELP, formatter_class=_RAW)
+    p.add_argument("sequence", metavar="SEQUENCE", help="the sequence (see above)")
+    p.add_argument("--out", required=True, metavar="GT", help="the annotation file to create")
+    p.add_argument("--from", dest="from_file", metavar="FILE", default=None,
+                   help="import this ground-truth file (hmtt, caviar, pets, mot, cvat)")
+    p.add_argument("--from-format", default=None, metavar="FORMAT",
+                   help="format of --from (detected when omitted)")
+    p.add_argument("--from-tracker", default=None, metavar="NAME",
+                   help="pre-annotate with this tracker")
+    p.add_argument("--from-sequence-gt", action="store_true",
+                   help="import the sequence's own ground truth")
+    p.add_argument("--format", default=None, metavar="FORMAT",
+                   help="format of the new file (default from its name: .xml hmtt, "
+                        ".cvat.xml cvat, .caviar.xml caviar ...)")
+    p.add_argument("--force", action="store_true", help="replace an existing file (and journal)")
+    add_common(p)
+    p.set_defaults(func=_cmd_init)
+
+    event_sub = None
+    for name, spec in COMMANDS.items():
+        if name.startswith("event "):
+            if event_sub is None:
+                ep = subparsers.add_parser("event", help="add, edit or remove events",
+                                           description="Add, edit or remove events.")
+                event_sub = ep.add_subparsers(dest="event_command", metavar="ACTION",
+                                              required=True)
+            _edit_parser(event_sub, spec, name.split()[1])
+        else:
+            _edit_parser(subparsers, spec, name)
+
+    p = subparsers.add_parser("apply", help="apply a script of edit commands",
+                              description=APPLY_HELP, formatter_class=_RAW)
+    p.add_argument("gt_file", metavar="GT", help="the annotation file")
+    p.add_argument("edits", metavar="EDITS", help="the script ('-': standard input)")
+    p.add_argument("--dry-run", action="store_true", help="check and apply in memory, save nothing")
+    _add_store_args(p)
+    p.set_defaults(func=_cmd_apply)
+
+    for name, what in (("undo", "undo the last edits"), ("redo", "redo the last undone edits")):
+        p = subparsers.add_parser(name, help=what, description=(
+            f"{what[0].upper() + what[1:]} (from the journal GT.journal). Each {name} is "
+            "itself journalled; a new edit clears the redo list."), formatter_class=_RAW)
+        p.add_argument("gt_file", metavar="GT", help="the annotation file")
+        p.add_argument("-n", "--steps", type=int, default=1, metavar="N",
+                       help="how many (default 1)")
+        _add_store_args(p)
+        p.set_defaults(func=_cmd_undo)
+
+    p = subparsers.add_parser("log", help="show the edit journal", description=LOG_HELP,
+                              formatter_class=_RAW)
+    p.add_argument("gt_file", metavar="GT", help="the annotation file")
+    p.add_argument("--script", action="store_true", help="print the edits in effect as a script")
+    p.add_argument("--events", action="store_true", help="list the events with their numbers")
+    p.add_argument("--format", default=None, metavar="FORMAT", help="the file's format")
+    add_common(p)
+    p.set_defaults(func=_cmd_log)
+
+    p = subparsers.add_parser("masks", help="export visible and full mask PNGs",
+                              description=MASKS_HELP, formatter_class=_RAW)
+    p.add_argument("gt_file", metavar="GT", help="the annotation file")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--frames", default=None, metavar="FRAMES", help="frame or range FIRST-LAST")
+    p.add_argument("--targets", default=None, metavar="IDS", help="comma-separated ids")
+    p.add_argument("--size", default=None, metavar="WxH",
+                   help="image size (default: the annotation's sequence size)")
+    p.add_argument("--format", default=None, metavar="FORMAT", help="the file's format")
+    add_common(p)
+    p.set_defaults(func=_cmd_masks)
+
+    p = subparsers.add_parser("review", help="list likely annotation mistakes",
+                              description=REVIEW_HELP, formatter_class=_RAW)
+    p.add_argument("gt_file", metavar="GT", help="the annotation file")
+    p.add_argument("--jump-factor", type=float, default=0.5, metavar="F",
+                   help="id jump threshold, times the smaller box side (default 0.5)")
+    p.add_argument("--identical-iou", type=float, default=0.95, metavar="IOU",
+                   help="IoU above which two ids' boxes count as identical (default 0.95)")
+    p.add_argument("--no-unreviewed", action="store_true",
+                   help="do not list tracker-made records still to review")
+    p.add_argument("--strict", action="store_true", help="exit 1 when errors are found")
+    p.add_argument("--format", default=None, metavar="FORMAT", help="the file's format")
+    add_common(p)
+    p.set_defaults(func=_cmd_review)

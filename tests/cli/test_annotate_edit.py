@@ -1,0 +1,207 @@
+"""hmtt-annotate editing subcommands, run in-process on a tiny image folder."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from hmtt.annotations import EventKind, Kind, Source
+from hmtt.cli.annotate import build_parser, main
+from hmtt.datasets.formats import load_annotation
+from hmtt.geometry import Box, Ellipse
+
+MINE = ["init", "add-target", "set-region", "delete", "delete-target", "relabel", "renumber",
+        "merge", "split", "swap", "occlude", "visible", "set-part", "remove-part", "event",
+        "set-attr", "unset-attr", "keyframe", "accept", "outside", "interpolate", "propagate",
+        "apply", "undo", "redo", "log", "masks", "review"]
+
+
+def centre(i):
+    return 30.0 + 3.0 * i, 40.0
+
+
+@pytest.fixture
+def seq_dir(tmp_path):
+    """12 frames, 160x80: a red upright 16x40 ellipse moving +3 px/frame on grey noise."""
+    d = tmp_path / "frames"
+    d.mkdir()
+    ys, xs = np.mgrid[0:80, 0:160]
+    for i in range(12):
+        img = np.random.default_rng([3, i]).integers(90, 130, (80, 160, 3)).astype(np.uint8)
+        img[Ellipse(*centre(i), 40, 16, math.pi / 2).contains(xs, ys)] = (40, 30, 200)  # BGR red
+        cv2.imwrite(str(d / f"{i:04d}.png"), img)
+    return d
+
+
+@pytest.fixture
+def gt(tmp_path, seq_dir):
+    path = tmp_path / "GT.xml"
+    assert main(["init", str(seq_dir), "--out", str(path), "-q"]) == 0
+    return path
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_help_for_every_subcommand(capsys):
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert set(MINE) <= set(sub.choices)
+    for name in MINE:
+        assert main([name, "--help"]) == 0
+        assert "usage: hmtt-annotate " + name in capsys.readouterr().out
+    for action in ("add", "edit", "remove"):
+        assert main(["event", action, "--help"]) == 0
+        assert f"usage: hmtt-annotate event {action}" in capsys.readouterr().out
+
+
+def test_init_records_sequence_and_refuses_overwrite(capsys, gt, seq_dir):
+    ann = load_annotation(gt)
+    assert (ann.sequence.width, ann.sequence.height, ann.sequence.n_frames) == (160, 80, 12)
+    assert dict(ann.attributes)["sequence"] == str(seq_dir.resolve())
+    code, _, err = run(capsys, "init", seq_dir, "--out", gt)
+    assert code == 1 and "exists; use --force" in err
+    code, out, _ = run(capsys, "init", seq_dir, "--out", gt, "--force", "--json")
+    assert code == 0 and json.loads(out)["frames"] == 12
+
+
+def test_edit_session_undo_redo_log(capsys, gt, tmp_path):
+    assert run(capsys, "add-target", gt, "1", "--label", "red")[0] == 0
+    assert run(capsys, "add-target", gt, "2")[0] == 0
+    cx, cy = centre(0)
+    assert run(capsys, "set-region", gt, 1, 0, "box", cx - 8, cy - 20, 16, 40)[0] == 0
+    assert run(capsys, "set-region", gt, 1, 10, "ellipse", 60, 40, 40, 16, 90)[0] == 0
+    assert run(capsys, "set-region", gt, 2, 3, "polygon", "10,10", "30,10", "30,30")[0] == 0
+    code, out, _ = run(capsys, "interpolate", gt, 1, "--json")
+    assert code == 0 and json.loads(out)["notes"] == ["interpolate: 9 record(s) generated"]
+    ann = load_annotation(gt)
+    r5 = ann.records_at(5, Kind.SINGLE)[0]
+    assert r5.source is Source.INTERPOLATED and not r5.keyframe
+    assert r5.ellipse.cx == pytest.approx(30 + 0.5 * 30) and r5.box.x == pytest.approx(22 + 0.5 * 30)
+    assert run(capsys, "occlude", gt, 1, "4-5", "--region", "0,0 40,0 40,40")[0] == 0
+    assert run(capsys, "set-part", gt, 1, 0, "head", 30, 22)[0] == 0
+    assert run(capsys, "event", "add", gt, "entering", 0, "--targets", 1)[0] == 0
+    assert run(capsys, "event", "edit", gt, "entering", "--frame", 0, "--set-end", 3)[0] == 0
+    assert run(capsys, "set-attr", gt, "annotator", "me")[0] == 0
+    assert run(capsys, "swap", gt, 1, 2, 3, "--until", 3)[0] == 0
+    ann = load_annotation(gt)
+    assert ann.records_at(3, Kind.SINGLE)[0].contour is not None       # 1 got 2's polygon...
+    assert ann.records_at(3, Kind.SINGLE)[1].contour is None           # ...and 2 got 1's box
+    assert ann.events[0].end_frame == 3 and dict(ann.attributes)["annotator"] == "me"
+    assert ann.track(1)[4].occluded and ann.track(1)[0].head == (30.0, 22.0)
+    # undo the swap and the attribute, redo one
+    assert run(capsys, "undo", gt, "-n", 2)[0] == 0
+    assert "annotator" not in dict(load_annotation(gt).attributes)
+    assert run(capsys, "redo", gt)[0] == 0
+    assert dict(load_annotation(gt).attributes)["annotator"] == "me"
+    code, out, _ = run(capsys, "log", gt)
+    assert code == 0 and "swap 1 2 3 --until 3" in out and "(undone)" in out
+    code, out, _ = run(capsys, "log", gt, "--script")
+    assert out.splitlines()[0] == "add-target 1 --label red" and "swap" not in out
+    code, out, _ = run(capsys, "log", gt, "--events", "--json")
+    assert json.loads(out)["events"][0]["kind"] == "entering"
+    code, out, _ = run(capsys, "log", gt, "--json")
+    assert json.loads(out)["redoable"] == [13]
+    # the replayed script gives the same annotation
+    script = tmp_path / "replay.txt"
+    script.write_text(run(capsys, "log", gt, "--script")[1])
+    other = tmp_path / "other.xml"
+    assert main(["init", str(tmp_path / "frames"), "--out", str(other), "-q"]) == 0
+    assert run(capsys, "apply", other, script)[0] == 0
+    a, b = load_annotation(gt), load_annotation(other)
+    assert a.records == b.records and a.events == b.events and a.targets == b.targets
+
+
+def test_identity_edits_and_errors(capsys, gt):
+    main(["add-target", str(gt), "1", "-q"])
+    for f in range(6):
+        main(["set-region", str(gt), "1", str(f), "box", str(3 * f + 5), "5", "10", "20", "-q"])
+    assert run(capsys, "split", gt, 1, 3, "--new", 5)[0] == 0
+    assert load_annotation(gt).target_ids() == [1, 5]
+    code, _, err = run(capsys, "merge", gt, 1, 5)
+    assert code == 0
+    assert run(capsys, "renumber", gt, 1, 4)[0] == 0
+    assert run(capsys, "relabel", gt, 4, "walker")[0] == 0
+    assert run(capsys, "delete", gt, 4, "2-3")[0] == 0
+    code, out, _ = run(capsys, "review", gt, "--json")
+    issues = json.loads(out)["issues"]
+    assert [(i["check"], i["frame"], i["end_frame"]) for i in issues] == [("unmarked-gap", 2, 3)]
+    assert run(capsys, "outside", gt, 4, "2-3")[0] == 0
+    assert json.loads(run(capsys, "review", gt, "--json")[1])["issues"] == []
+    assert run(capsys, "keyframe", gt, 4, "0-1", "off")[0] == 0
+    assert [r.keyframe for r in load_annotation(gt).track(4)] == [False, False, True, True]
+    # errors: exit 1 with the message; usage errors exit 2
+    code, _, err = run(capsys, "swap", gt, 4, 9, 0)
+    assert code == 1 and "no target 9" in err
+    code, _, err = run(capsys, "set-region", gt, 4, 0, "box", 1, 2, 3)
+    assert code == 1 and "box needs 4 values" in err
+    assert run(capsys, "swap", gt)[0] == 2
+    code, _, err = run(capsys, "delete-target", gt, 4)
+    assert code == 0 and load_annotation(gt).target_ids() == []
+
+
+def test_apply_script_all_or_nothing(capsys, gt, tmp_path):
+    good = tmp_path / "good.txt"
+    good.write_text("# two people\nadd-target 1\nadd-target 2 --label b\n"
+                    "set-region 1 0 box 1 2 10 20\nset-region 1 4 box 9 2 10 20\n"
+                    "interpolate 1 --easing smooth\n")
+    code, out, _ = run(capsys, "apply", gt, good, "--dry-run")
+    assert code == 0 and "dry run" in out and load_annotation(gt).records == ()
+    code, out, _ = run(capsys, "apply", gt, good)
+    assert code == 0 and "entry 2: # apply" in out
+    assert len(load_annotation(gt).track(1)) == 5
+    bad = tmp_path / "bad.txt"
+    bad.write_text("relabel 1 x\nmerge 1 2 --prefer nobody\n")
+    code, _, err = run(capsys, "apply", gt, bad)
+    assert code == 1 and f"{bad}, line 2: merge: prefer: expected one of keep, other" in err
+    bad.write_text("relabel 1 x\nsplit 2 3\n")
+    code, _, err = run(capsys, "apply", gt, bad)
+    assert code == 1 and "line 2 (split 2 3)" in err
+    assert load_annotation(gt).target(1).label == ""                 # nothing of it was kept
+    assert run(capsys, "undo", gt)[0] == 0 and load_annotation(gt).records == ()
+
+
+def test_lock_conflict(capsys, gt):
+    from hmtt.annotate.store import FileLock
+
+    lock = FileLock(gt)
+    lock.acquire()
+    try:
+        code, _, err = run(capsys, "add-target", gt, 1)
+        assert code == 1 and "is being edited by process" in err
+    finally:
+        lock.release()
+    assert run(capsys, "add-target", gt, 1)[0] == 0
+
+
+def test_propagate_accept_masks(capsys, gt, tmp_path):
+    cx, cy = centre(0)
+    main(["add-target", str(gt), "1", "-q"])
+    main(["set-region", str(gt), "1", "0", "ellipse", str(cx), str(cy), "40", "16", "90", "-q"])
+    code, out, _ = run(capsys, "propagate", gt, 1, 0, 8, "--json", "-q")
+    assert code == 0
+    assert json.loads(out)["notes"] == ["propagate 1: 8 frame(s) (1-8), stopped: 8 frames done"]
+    ann = load_annotation(gt)
+    for r in ann.track(1)[1:]:
+        assert r.source is Source.TRACKER and r.centre[0] == pytest.approx(centre(r.frame)[0], abs=1.5)
+    review = json.loads(run(capsys, "review", gt, "--json")[1])["issues"]
+    assert [(i["check"], i["frame"], i["end_frame"]) for i in review] == [("unreviewed", 1, 8)]
+    assert run(capsys, "accept", gt, 1, "1-8")[0] == 0
+    assert {r.source for r in load_annotation(gt).track(1)} == {Source.MANUAL}
+    # a mask PNG region beside the annotation file
+    img = np.zeros((80, 160), np.uint8)
+    img[10:20, 100:104] = 255
+    cv2.imwrite(str(tmp_path / "m.png"), img)
+    assert run(capsys, "set-region", gt, 1, 11, "mask", "m.png")[0] == 0
+    assert load_annotation(gt).records_at(11)[0].box == Box(100, 10, 4, 10)
+    out_dir = tmp_path / "masks"
+    code, out, _ = run(capsys, "masks", gt, "--out", out_dir, "--frames", "11", "--json")
+    assert code == 0 and json.loads(out)["files"] == 2
+    m = cv2.imread(str(out_dir / "full/t0001/000011.png"), cv2.IMREAD_UNCHANGED)
+    assert (m > 0).sum() == 40
