@@ -286,7 +286,7 @@ def write_png(path: str | os.PathLike[str], image_rgb: np.ndarray) -> None:
         data = img
     else:
         data = np.ascontiguousarray(_check_image(img)[..., ::-1])
-    ok, buf = cv2.imencode(".png", data, [cv2.IMWRITE_PNG_COMPRESSION, 6])
+    ok, buf = cv2.imencode(".png", data, [cv2.IMWRITE_PNG_COMPRESSION, 3])
     if not ok:
         raise OSError(f"{os.fspath(path)}: PNG encoding failed")
     atomic_write_bytes(path, buf.tobytes())

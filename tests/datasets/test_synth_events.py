@@ -121,13 +121,21 @@ def test_occlusion_stretch_and_end():
     # hidden fractions 0, .1, .3, 1, .5, .15, 0; occlusion_min .2 -> frames 2..4
     frames = [{1: rect_person(100, visible_area=v, occluders=(7,) if v < area else ())}
               for v in visible]
-    ev = derive_events(frames, EventConfig(occlusion_min=0.2)).events
-    occ = [e for e in ev if e.kind == EventKind.OCCLUDED]
+    # without hysteresis (release = min): occluded where hidden >= .2, frames 2..4
+    cfg = EventConfig(occlusion_min=0.2, occlusion_release=0.2)
+    res = derive_events(frames, cfg)
+    occ = [e for e in res.events if e.kind == EventKind.OCCLUDED]
     assert [(e.frame, e.end_frame, e.targets, e.partners) for e in occ] == [(2, 4, (1,), (7,))]
     assert dict(occ[0].attributes)["max_hidden"] == "1.0000"
-    assert kinds(ev, EventKind.OCCLUSION_END) == [(5, None, (1,), (7,), None)]
+    assert kinds(res.events, EventKind.OCCLUSION_END) == [(5, None, (1,), (7,), None)]
+    assert [sorted(o) for o in res.occluded] == [[], [], [1], [1], [1], [], []]
+    # with hysteresis (release .1): frame 5 (hidden .15) stays occluded; frame 1 (.1) does
+    # not start an occlusion
+    res = derive_events(frames, EventConfig(occlusion_min=0.2, occlusion_release=0.1))
+    assert kinds(res.events, EventKind.OCCLUDED) == [(2, 5, (1,), (7,), None)]
+    assert kinds(res.events, EventKind.OCCLUSION_END) == [(6, None, (1,), (7,), None)]
     # occluded up to the last frame: no end event
-    ev2 = derive_events(frames[:5], EventConfig(occlusion_min=0.2)).events
+    ev2 = derive_events(frames[:5], cfg).events
     assert kinds(ev2, EventKind.OCCLUSION_END) == []
 
 
@@ -138,3 +146,5 @@ def test_config_rejects_bad_values():
         EventConfig(safety_scale=0.5)
     with pytest.raises(ValueError, match="occlusion_min"):
         EventConfig(occlusion_min=0.0)
+    with pytest.raises(ValueError, match="occlusion_release"):
+        EventConfig(occlusion_min=0.2, occlusion_release=0.3)

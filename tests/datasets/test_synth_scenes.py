@@ -83,7 +83,12 @@ def test_ground_truth_is_exact_geometry(groups):
     ann = groups.ground_truth()
     assert ann.sequence.first_frame == 0 and ann.sequence.n_frames == 300
     assert all(r.source == Source.SYNTHETIC for r in ann.records)
-    for t in (40, 140, 200, 245):
+    r3 = next(r for r in ann.records_at(160) if r.target_id == 3)
+    vis3, full3 = groups.masks(160)[3]
+    hidden3 = full3.area - vis3.area
+    assert r3.occluded and hidden3 > 0.5 * full3.area
+    assert 0.7 * hidden3 < sum(p.area for p in r3.occluded_regions) <= hidden3
+    for t in (40, 140, 160, 200, 245):
         masks = groups.masks(t)
         recs = {r.target_id: r for r in ann.records_at(t, Kind.SINGLE)}
         assert set(recs) == set(masks)
@@ -96,7 +101,11 @@ def test_ground_truth_is_exact_geometry(groups):
             assert vis.difference(full).area == 0
             assert r.visible == (vis.area > 0)
             hidden = 1 - vis.area / full.area
-            assert r.occluded == (hidden >= groups.event_config.occlusion_min)
+            cfg = groups.event_config
+            if hidden >= cfg.occlusion_min:
+                assert r.occluded
+            if hidden < cfg.occlusion_release:
+                assert not r.occluded
             union_full |= full.to_full(384, 288)
             union_vis += vis.to_full(384, 288)
             assert r.head is not None and r.feet is not None

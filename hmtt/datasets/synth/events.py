@@ -25,9 +25,11 @@ by frame, the ground-truth interaction, occlusion and scene events are:
   off). A group with fewer than two members left ends.
 * **grouping(i, j)**: collide(i, j) and i, j are not members of the same group
   (§5.5.7.1: colliding, with no group tracked in their area yet).
-* **occluded(i)**: the hidden fraction ``1 − |V_i| / |F_i|`` is at least
-  ``occlusion_min`` (a significant occlusion, §5.5.7.2); the occluders are the people
-  whose silhouettes cover pixels of ``F_i``.
+* **occluded(i)**: with hysteresis, as the thesis keeps the status "while any ambiguity
+  exists" (§5.5.7.2): a person becomes occluded when its hidden fraction
+  ``1 − |V_i| / |F_i|`` reaches ``occlusion_min`` (a significant occlusion) and stays
+  occluded until the fraction falls below ``occlusion_release`` (or it leaves the
+  image); the occluders are the people whose silhouettes cover pixels of ``F_i``.
 * **inside(i)**: the whole silhouette lies inside the image (no pixel clipped).
 
 Events (:class:`~hmtt.annotations.Event`, interval events carry ``end_frame``, the last
@@ -73,6 +75,7 @@ class EventConfig:
     safety_scale: float = 1.6  # 1 + 2 × outer centre-surround margin 0.3 (Fig. 4.5, §5.5.7.1)
     group_frames: int = 5  # K: frames of one merged blob before a group forms (default)
     occlusion_min: float = 0.2  # hidden fraction of a significant occlusion (§5.5.7.2, default)
+    occlusion_release: float = 0.1  # occlusion ends below this hidden fraction (§5.5.7.2, default)
     touch_gap: int = 1  # silhouettes within this many pixels form one blob (default)
 
     def __post_init__(self) -> None:
@@ -82,6 +85,9 @@ class EventConfig:
             raise ValueError(f"group_frames must be >= 1. Got {self.group_frames}.")
         if not 0.0 < self.occlusion_min <= 1.0:
             raise ValueError(f"occlusion_min must be in (0, 1]. Got {self.occlusion_min}.")
+        if not 0.0 < self.occlusion_release <= self.occlusion_min:
+            raise ValueError("occlusion_release must be in (0, occlusion_min]. "
+                             f"Got {self.occlusion_release}.")
         if self.touch_gap < 0:
             raise ValueError(f"touch_gap must be >= 0. Got {self.touch_gap}.")
 
@@ -127,10 +133,12 @@ class GroupState:
 @dataclass(frozen=True)
 class EventResult:
     """Output of :func:`derive_events`: the events and, per frame, the groups
-    (``groups[t]`` maps group id → :class:`GroupState`)."""
+    (``groups[t]`` maps group id → :class:`GroupState`) and the occluded people
+    (``occluded[t]``)."""
 
     events: tuple[Event, ...]
     groups: tuple[dict[int, GroupState], ...] = field(repr=False)
+    occluded: tuple[frozenset[int], ...] = field(default=(), repr=False)
 
 
 def collide(a: Ellipse, b: Ellipse, scale: float) -> bool:
@@ -220,6 +228,7 @@ def derive_events(frames: Sequence[Mapping[int, PersonGeom]],
     occluded_frames: dict[int, list[int]] = {}
     occluders_at: dict[tuple[int, int], tuple[int, ...]] = {}
     hidden_at: dict[tuple[int, int], float] = {}
+    occluded_sets: list[frozenset[int]] = []
 
     for t, geoms in enumerate(frames):
         ids = sorted(geoms)
@@ -272,13 +281,17 @@ def derive_events(frames: Sequence[Mapping[int, PersonGeom]],
             same = any(p[0] in s.members and p[1] in s.members for s in states.values())
             if not same:
                 grouping_frames.setdefault(p, []).append(t)
+        now: set[int] = set()
         for i in ids:
             g = geoms[i]
             hidden = g.hidden_fraction
-            if hidden >= config.occlusion_min:
+            was = t > 0 and i in occluded_sets[t - 1]
+            if hidden >= config.occlusion_min or (was and hidden >= config.occlusion_release):
+                now.add(i)
                 occluded_frames.setdefault(i, []).append(t)
                 occluders_at[(i, t)] = g.occluders
                 hidden_at[(i, t)] = hidden
+        occluded_sets.append(frozenset(now))
 
     events: list[Event] = []
     # scene events
@@ -328,7 +341,7 @@ def derive_events(frames: Sequence[Mapping[int, PersonGeom]],
                 events.append(Event(EventKind.OCCLUSION_END, e + 1, (i,), partners))
     events.sort(key=lambda ev: (ev.frame, ev.kind.value, ev.targets, ev.partners,
                                 -1 if ev.group is None else ev.group))
-    return EventResult(tuple(events), tuple(group_states))
+    return EventResult(tuple(events), tuple(group_states), tuple(occluded_sets))
 
 
 def group_records(frames: Sequence[Mapping[int, PersonGeom]], result: EventResult, *,

@@ -142,7 +142,7 @@ class SynthScene(Sequence):
         for t, frame in enumerate(geoms):
             for pid, g in frame.items():
                 hidden = g.hidden_fraction
-                occluded = hidden >= cfg.occlusion_min
+                occluded = pid in result.occluded[t]
                 pose = poses[t][pid]
                 hx, hy = head_point(pose)
                 contour = mask_polygons(g.full)
@@ -173,6 +173,7 @@ class SynthScene(Sequence):
             "scenario": self.scenario, "seed": self.seed, "size": f"{self.width}x{self.height}",
             "n_frames": self.n_frames, "safety_scale": cfg.safety_scale,
             "group_frames": cfg.group_frames, "occlusion_min": cfg.occlusion_min,
+            "occlusion_release": cfg.occlusion_release,
             "touch_gap": cfg.touch_gap}))
         roi = " ".join(f"{x:g},{y:g}" for x, y in self.roi.points)
         return Annotation(info, tuple(targets), tuple(records), result.events, prov,
@@ -230,7 +231,7 @@ def generate(scenario: str, *, seed: int = 0, size: tuple[int, int] = (384, 288)
 
 def _png(image: np.ndarray) -> bytes:
     img = image[..., ::-1] if image.ndim == 3 else image
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(img), [cv2.IMWRITE_PNG_COMPRESSION, 6])
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(img), [cv2.IMWRITE_PNG_COMPRESSION, 1])
     if not ok:
         raise OSError("PNG encoding failed")
     return buf.tobytes()
