@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 from scipy.stats import chi2
@@ -203,7 +203,8 @@ class LowLevelTracker:
         m = self.model
         return float(np.sqrt(np.linalg.det(m.C @ P_prior @ m.C.T + m.R)))
 
-    def update(self, observations: Any = (), frame: int | None = None) -> LowLevelResult:
+    def update(self, observations: Any = (), frame: int | None = None, *,
+               not_validated: Mapping[int, Iterable[int]] | None = None) -> LowLevelResult:
         """Process one frame's observations.
 
         Parameters
@@ -212,6 +213,9 @@ class LowLevelTracker:
             ``(x, y, h, w, θ)`` per observation (pixels, radians).
         frame : int, optional
             The frame number (default: one more than the previous call, starting at 0).
+        not_validated : mapping of observation index to LLT ids, optional
+            Top-down pathway (§5.5.9.1, Algorithm 6): the high level says observation ``j``
+            must not be validated for these LLTs even inside their gates.
         """
         cfg, m = self.config, self.model
         self._frame = self._frame + 1 if frame is None else int(frame)
@@ -242,6 +246,12 @@ class LowLevelTracker:
 
         # 2. nearest-neighbour association inside the gates (§5.4.3)
         inside = d2 < self.gate
+        if not_validated and n_trk:
+            row = {t.track_id: i for i, t in enumerate(self._tracks)}
+            for j, ids in not_validated.items():
+                for tid in ids:
+                    if tid in row and 0 <= j < n_obs:
+                        inside[row[tid], j] = False
         owner = np.full(n_obs, -1)
         if n_trk and n_obs:
             masked = np.where(inside, d2, np.inf)
