@@ -26,7 +26,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -35,7 +35,7 @@ from hmtt.annotations import Annotation
 from hmtt.cli._common import add_common, print_json
 from hmtt.errors import HmttError
 
-__all__ = ["register", "available_trackers", "evaluate_run", "RunOutputs", "compare_runs",
+__all__ = ["register", "available_trackers", "default_tracker", "DEFAULT_TRACKERS", "evaluate_run", "RunOutputs", "compare_runs",
            "target_errors", "identity_tracks", "frame_count_series", "event_pairs",
            "thesis_tables", "DEMO_SEQUENCE"]
 
@@ -58,18 +58,21 @@ class TrackerRun:
     parameters: Mapping[str, object] = field(default_factory=dict)
 
 
-def _registry() -> dict[str, Callable]:
-    """Tracker name → factory, from the tracker registry of :mod:`hmtt.pipeline` (the
-    trackers ``hmtt``, ``pf`` and ``baseline`` register there). Empty while no tracker is
-    installed: ``run`` then fails with a clear error, it never substitutes one."""
-    try:
-        import hmtt.pipeline as pipeline  # type: ignore[import-not-found]
-    except ImportError:
-        return {}
-    reg = getattr(pipeline, "TRACKERS", None)
-    if reg is None and hasattr(pipeline, "trackers"):
-        reg = pipeline.trackers()
-    return dict(reg or {})
+DEFAULT_TRACKERS = ("hmtt", "llt")
+"""``--tracker`` default: the first of these that is installed (the full hierarchical
+tracker once it exists; until then the detection + low-level stage). The choice is printed
+and recorded in ``metrics.json`` and the report."""
+
+
+def _registry() -> dict[str, str]:
+    """Tracker name → description, from the tracker registry of ``hmtt-track``
+    (:data:`hmtt.cli.track.TRACKERS`). Empty while no tracker is registered: ``run`` then
+    fails with a clear error, it never substitutes one."""
+    from hmtt.cli import track
+
+    reg = getattr(track, "TRACKERS", None) or {}
+    return {str(name): str(entry[1]) if isinstance(entry, tuple) and len(entry) > 1 else ""
+            for name, entry in reg.items()}
 
 
 def available_trackers() -> list[str]:
@@ -77,27 +80,39 @@ def available_trackers() -> list[str]:
     return sorted(_registry())
 
 
-def _check_tracker(name: str) -> Callable:
+def default_tracker() -> str:
+    """The ``--tracker`` default (see :data:`DEFAULT_TRACKERS`)."""
+    reg = _registry()
+    for name in DEFAULT_TRACKERS:
+        if name in reg:
+            return name
+    return DEFAULT_TRACKERS[0]  # not installed: _check_tracker reports it
+
+
+def _check_tracker(name: str) -> None:
     reg = _registry()
     if name not in reg:
         names = ", ".join(sorted(reg)) or "none (no tracker is installed yet)"
         raise HmttError(f"unknown tracker {name!r}; available trackers: {names}. To score "
                         "another tracker's output, pass it with --pred.")
-    return reg[name]
 
 
 def _run_tracker(name: str, sequence, *, quiet: bool) -> TrackerRun:
-    out = _check_tracker(name)(sequence, quiet=quiet)
-    if isinstance(out, Annotation):
-        return TrackerRun(out)
-    if isinstance(out, TrackerRun):
-        return out
-    result = getattr(out, "result", None)
+    """Run a registered tracker through ``hmtt-track``'s runner interface
+    (``TrackRequest`` in, ``TrackOutput`` out). A ``TrackOutput`` may carry ``layers``
+    (:class:`~hmtt.reports.recording.TrackerLayers`: blobs, class maps) for the recording."""
+    _check_tracker(name)
+    from hmtt.cli import track
+
+    out = track._resolve(name)(track.TrackRequest(sequence=sequence, quiet=quiet))
+    result = getattr(out, "annotation", None)
     if not isinstance(result, Annotation):
-        raise HmttError(f"tracker {name!r} returned {type(out).__name__}, not a result "
+        raise HmttError(f"tracker {name!r} returned {type(out).__name__} without a result "
                         "annotation.")
+    summary = dict(getattr(out, "summary", {}) or {})
     return TrackerRun(result, getattr(out, "layers", None),
-                      dict(getattr(out, "parameters", {}) or {}))
+                      {f"tracker.{k}": v for k, v in summary.items() if k != "seconds"
+                       and k != "fps"})
 
 
 # --------------------------------------------------------------------------- report inputs
@@ -491,11 +506,6 @@ def _load_gt(args, sequence) -> tuple[Annotation, str | None]:
     return gt, None
 
 
-def _sequence_inputs(spec: str) -> str | None:
-    p = Path(spec)
-    return spec if p.exists() else None
-
-
 def _print_outputs(args, outputs: RunOutputs, extra: Mapping[str, object]) -> None:
     summary = {k: outputs.metrics.get(k) for k in ("MOTA", "MOTP", "IDF1", "HOTA", "IDSW",
                                                     "FP", "FN") if k in outputs.metrics}
@@ -519,7 +529,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     config = _eval_config(args)
     if not args.pred:
-        _check_tracker(args.tracker or "hmtt")  # before the (possibly long) sequence opening
+        args.tracker = args.tracker or default_tracker()
+        _check_tracker(args.tracker)  # before the (possibly long) sequence opening
     sequence = open_sequence(args.sequence)
     gt, gt_path = _load_gt(args, sequence)
     timings: dict[str, float] = {}
@@ -528,7 +539,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         result = _load(args.pred, args.pred_format, "result")
         tracker = args.tracker or Path(args.pred).name
     else:
-        tracker = args.tracker or "hmtt"
+        tracker = args.tracker
+        if not args.quiet:
+            print(f"running tracker {tracker} on {sequence.name} ({sequence.n_frames} frames)",
+                  file=sys.stderr)
         t0 = time.perf_counter()
         run = _run_tracker(tracker, sequence, quiet=args.quiet)
         timings["track"] = time.perf_counter() - t0
@@ -540,7 +554,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     outputs = evaluate_run(
         args.out, gt=gt, result=result, sequence=sequence, sequence_name=args.sequence,
         tracker=tracker, layers=layers, parameters={"tracker": tracker, **params},
-        inputs={"sequence": _sequence_inputs(args.sequence), "ground truth": gt_path,
+        inputs={"sequence": args.sequence, "ground truth": gt_path,
                 "results": args.pred},
         config=config, quiet=args.quiet, recording=not args.no_recording,
         timings=timings)
@@ -597,7 +611,8 @@ def register(subparsers) -> None:
     p.add_argument("--gt", help="ground-truth file (default: the sequence's own)")
     p.add_argument("--gt-format", help="ground-truth format (default: from the file)")
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--tracker", help="tracker to run (default: hmtt)")
+    src.add_argument("--tracker", help="tracker to run (default: hmtt once installed, "
+                     "else llt)")
     src.add_argument("--pred", help="score this results file instead of running a tracker")
     p.add_argument("--pred-format", help="results format (default: from the file)")
     _add_output_options(p)
@@ -607,7 +622,7 @@ def register(subparsers) -> None:
         "demo", help=f"run, score and report on the built-in synthetic scene {DEMO_SEQUENCE}",
         description=f"`hmtt-eval run {DEMO_SEQUENCE} --out DIR`: the default tracker on the "
                     "built-in synthetic scene with its exact ground truth.")
-    p.add_argument("--tracker", help="tracker to run (default: hmtt)")
+    p.add_argument("--tracker", help="tracker to run (default: hmtt once installed, else llt)")
     p.add_argument("--seed", type=int, help="scene seed (default 0)")
     p.add_argument("--frames", type=int, help="number of frames (default: the scenario's)")
     _add_output_options(p)

@@ -103,6 +103,22 @@ def test_compare_bad_input(tmp_path):
     eval_run.compare_runs([a, b], tmp_path / "o", names=["p", "q"])
 
 
+def test_default_tracker_prefers_hmtt_then_llt(monkeypatch):
+    from hmtt.cli import track
+
+    monkeypatch.setattr(track, "TRACKERS", {"llt": ("m:f", "low level"), "pf": ("m:g", "")},
+                        raising=False)
+    assert eval_run.default_tracker() == "llt"
+    assert eval_run.available_trackers() == ["llt", "pf"]
+    monkeypatch.setattr(track, "TRACKERS", {"llt": ("m:f", ""), "hmtt": ("m:h", "")})
+    assert eval_run.default_tracker() == "hmtt"
+    monkeypatch.setattr(track, "TRACKERS", {})
+    assert eval_run.default_tracker() == "hmtt"
+    with pytest.raises(HmttError, match=re.escape(
+            "unknown tracker 'hmtt'; available trackers: none (no tracker is installed yet).")):
+        eval_run._check_tracker("hmtt")
+
+
 def test_unknown_tracker_names_the_available_ones():
     names = ", ".join(eval_run.available_trackers()) or "none (no tracker is installed yet)"
     with pytest.raises(HmttError, match=re.escape(
@@ -212,6 +228,49 @@ def test_compare_command(tmp_path, capsys):
     assert [r["name"] for r in info["runs"]] == ["a", "b"]
     assert (tmp_path / "c" / "report.html").is_file()
     assert _eval_main(["compare", str(tmp_path / "missing"), "--out", str(tmp_path / "c")]) == 1
+
+
+def _trackable_folder(tmp_path):
+    """90 frames of a static noisy background (the detection level trains on the first 70)
+    and one red person-sized box walking right from frame 73, with its ground truth."""
+    import cv2
+
+    root = tmp_path / "trk"
+    (root / "img1").mkdir(parents=True)
+    (root / "gt").mkdir()
+    rng = np.random.default_rng(0)
+    bg = rng.integers(60, 120, (60, 80, 3), dtype=np.uint8)
+    lines = []
+    for f in range(1, 91):
+        img = bg.copy()
+        if f > 72:
+            x = 5 + (f - 72) * 2
+            img[15:40, x:x + 10] = (230, 40, 40)
+            lines.append(f"{f},1,{x},15,10,25,1,1,1")
+        img = np.clip(img + rng.integers(-3, 4, img.shape), 0, 255).astype(np.uint8)
+        cv2.imwrite(str(root / "img1" / f"{f:06d}.png"), img)
+    (root / "gt" / "gt.txt").write_text("\n".join(lines) + "\n", "utf-8")
+    return root
+
+
+@pytest.mark.skipif("llt" not in eval_run.available_trackers(),
+                    reason="the llt tracker is not registered in hmtt.cli.track yet")
+def test_run_a_registered_tracker(tmp_path, capsys):
+    from hmtt.reports.recording import read_recording_index
+
+    seq = _trackable_folder(tmp_path)
+    out = tmp_path / "out"
+    assert _eval_main(["run", str(seq), "--tracker", "llt", "--out", str(out), "-q",
+                       "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["tracker"] == "llt" and "track" in info["seconds"]
+    m = json.loads((out / "metrics.json").read_text("utf-8"))
+    assert m["run"]["tracker"] == "llt"
+    assert m["run"]["parameters"]["tracker.frames"] == "90"
+    # a real tracker on an easy scene: a tolerance band, not exact values
+    assert m["IDF1"] > 0.5 and m["FP"] + m["FN"] < 9  # 18 ground-truth records
+    idx = read_recording_index(out / "recording.rrd")
+    assert idx["image"] == (90, 1, 90) and idx["result/targets"] == (90, 1, 90)
 
 
 @pytest.mark.skipif(not Path("/usr/bin/chromium").exists(),
