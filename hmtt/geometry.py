@@ -252,7 +252,8 @@ class Polygon:
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=bool)
+    # a view, so that freezing it never freezes the caller's own array
+    a = np.ascontiguousarray(a, dtype=bool).view()
     a.setflags(write=False)
     return a
 

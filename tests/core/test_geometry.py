@@ -137,3 +137,10 @@ def test_ellipse_polygon_and_iou_agree_with_masks(cx, cy, major, ratio, angle):
     exact = iou_ellipse(e, shifted)
     assert 0.0 <= exact <= 1.0
     assert iou_ellipse(shifted, e) == pytest.approx(exact, abs=1e-6)
+
+
+def test_mask_never_freezes_the_callers_array():
+    full = np.zeros((4, 4), bool)
+    m = Mask(0, 0, full)
+    full[1, 1] = True  # still writeable
+    assert m.bits.flags.writeable is False
