@@ -27,6 +27,8 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=1000)
     ap.add_argument("--targets", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "data",
+                    help="the shared real data (for the CAVIAR recording)")
     args = ap.parse_args()
 
     import cv2
@@ -62,6 +64,27 @@ def main() -> None:
             sizes = "  ".join(f"{k} {p.stat().st_size / 1e6:.1f} MB" for k, p in res.files.items())
             print(f"{label}: total {total:.2f} s  ({parts})")
             print(f"    {sizes}")
+    bench_caviar(args.data)
+
+
+def bench_caviar(data: Path) -> None:
+    """The recording of a real sequence: CAVIAR EnterExitCrossingPaths1front (383 frames,
+    384×288 JPEG) with its ground truth as the overlay."""
+    from hmtt.datasets import open_sequence
+    from hmtt.datasets.formats import load_annotation
+    from hmtt.reports.recording import write_recording
+
+    folder = data / "caviar_EnterExitCrossingPaths1front"
+    if not folder.is_dir():
+        print(f"caviar: skipped ({folder} is absent)")
+        return
+    seq = open_sequence(folder / "frames")
+    gt = load_annotation(folder / "feecp1gt.xml")
+    with tempfile.TemporaryDirectory() as tmp:
+        s = write_recording(Path(tmp) / "r.rrd", sequence=seq, gt=gt)
+        size = s.path.stat().st_size / 1e6
+    print(f"caviar recording: {s.n_frames} frames in {s.seconds:.2f} s "
+          f"({s.n_frames / s.seconds:.0f} frames/s), {size:.1f} MB")
 
 
 if __name__ == "__main__":

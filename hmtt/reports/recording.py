@@ -342,8 +342,12 @@ def write_recording(path: str | os.PathLike[str], *, sequence=None,
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
 
-    rec = rr.RecordingStream(application_id, recording_id=f"hmtt-{out.stem}",
-                             send_properties=False)
+    # a recording id per output file (the viewer merges recordings that share an id, so
+    # two runs opened side by side must differ; re-running into the same file keeps it)
+    import hashlib
+
+    rec_id = hashlib.sha256(f"{out.resolve()}\0{recording_name or ''}".encode()).hexdigest()[:32]
+    rec = rr.RecordingStream(application_id, recording_id=rec_id, send_properties=False)
     if not rec.is_enabled():
         raise HmttError("rerun logging is disabled (the RERUN environment variable is 'off'); "
                         f"cannot write {out}.")

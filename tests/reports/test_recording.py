@@ -175,3 +175,11 @@ def test_default_blueprint_builds():
     import rerun.blueprint as rrb
 
     assert isinstance(default_blueprint(), rrb.Blueprint)
+
+
+def test_recording_ids_differ_per_file(tmp_path):
+    a = write_recording(tmp_path / "a" / "recording.rrd", gt=_gt())
+    b = write_recording(tmp_path / "b" / "recording.rrd", gt=_gt())
+    again = write_recording(tmp_path / "a" / "recording.rrd", gt=_gt())
+    ids = [rerun_chunk.RrdReader(str(s.path)).recordings()[0].recording_id for s in (a, b, again)]
+    assert ids[0] != ids[1] and ids[0] == ids[2]
