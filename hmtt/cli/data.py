@@ -221,11 +221,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
     for number in progress(numbers, total=len(numbers), desc="previews", quiet=args.quiet):
         frame = scene.frame(number)
         drawn = preview.draw_annotations(frame.image, gt.records_at(number),
-                                         gt.events_at(number))
+                                         preview.active_events(gt.events, number),
+                                         title=f"{scene.name} frame {number}")
         preview.write_png(previews_dir / f"frame_{number:06d}.png", drawn)
         images.append(drawn)
     sheet_path = out / "contact_sheet.png"
-    preview.write_png(sheet_path, preview.contact_sheet(images))
+    preview.write_png(sheet_path, preview.contact_sheet(images))  # titles carry the numbers
     summary = {"scenario": DEMO_SCENARIO, "seed": args.seed, "out": str(out),
                "frames_dir": str(out / "frames"), "ground_truth": str(out / "gt.xml"),
                "previews": [str(previews_dir / f"frame_{n:06d}.png") for n in numbers],
@@ -284,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(DIR/contact_sheet.png).")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     s.add_argument("--seed", type=_seed, default=0, metavar="N", help="random seed (default 0)")
+    s.add_argument("--frames", type=_positive_int, default=None, metavar="N",
+                   help="number of frames (default: the scenario's, 300)")
     s.add_argument("--previews", type=_positive_int, default=12, metavar="N",
                    help="number of preview frames, spread evenly (default 12)")
     add_common(s)

@@ -23,11 +23,9 @@ def _run(capsys, argv):
 
 @pytest.fixture()
 def synth():
-    """The synthetic-scene generator (skips while it is not built)."""
+    """The synthetic-scene generator module."""
     from hmtt.datasets import synth as module
 
-    if not hasattr(module, "generate") or not hasattr(module, "write_scene"):
-        pytest.skip("hmtt.datasets.synth.generate/write_scene not available yet")
     return module
 
 
@@ -188,13 +186,15 @@ def test_synth_bad_size_is_usage_error(capsys, synth, tmp_path):
 
 
 def test_demo(capsys, synth, tmp_path):
-    pytest.importorskip("hmtt.reports.preview", reason="preview rendering not built yet")
     out_dir = tmp_path / "demo"
     code, out, _ = _run(capsys, ["demo", "--out", str(out_dir), "--previews", "3", "--quiet",
-                                 "--json"])
+                                 "--frames", "21", "--json"])
     assert code == 0
     summary = json.loads(out)
-    assert len(summary["previews"]) == 3
+    assert summary["frames"] == 21 and summary["scenario"] == "groups"
+    assert [Path(p).name for p in summary["previews"]] == [
+        "frame_000000.png", "frame_000010.png", "frame_000020.png"]
+    assert len(list((out_dir / "frames").iterdir())) == 21
     sheet = cv2.imread(summary["contact_sheet"])
     assert sheet is not None and sheet.shape[0] > 0
     for p in summary["previews"]:

@@ -127,10 +127,8 @@ def test_real_sequences(shared_data):
 
 # ---------------------------------------------------------------------- ground truth backed
 def _formats():
-    try:
-        from hmtt.datasets import formats
-    except ImportError as exc:
-        pytest.skip(f"hmtt.datasets.formats not importable yet ({exc})")
+    from hmtt.datasets import formats
+
     return formats
 
 
@@ -167,16 +165,7 @@ def test_tud_campus_gt_via_open(shared_data):
     assert (stats["objects"], stats["targets"], stats["first_frame"]) == (359, 8, 1)
 
 
-def _synth():
-    from hmtt.datasets import synth
-
-    if not hasattr(synth, "generate"):
-        pytest.skip("hmtt.datasets.synth.generate not available yet")
-    return synth
-
-
-def test_synth_spec(tmp_path):
-    _synth()
+def test_synth_spec():
     seq = open_sequence("synth:groups:1::5")
     assert seq.n_frames == 5 and (seq.width, seq.height) == (384, 288)
     again = open_sequence("synth:groups:1::5")

@@ -269,7 +269,6 @@ def test_tud_campus_mot(shared_data):
 
 
 def test_tud_campus_ground_truth(shared_data):
-    pytest.importorskip("hmtt.datasets.formats.mot", reason="MOT reader not built yet")
     seq = MOTSequence(require(shared_data / "tud_campus"))
     gt = seq.ground_truth()
     assert gt.sequence.n_frames == 71 and gt.sequence.width == 640
