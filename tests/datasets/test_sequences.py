@@ -8,6 +8,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hmtt.errors import FormatError, FrameReadError, SequenceError
 from hmtt.datasets.sequences import (CorruptFrameWarning, GreyFrameWarning, ImageFolderSequence,
@@ -65,6 +67,24 @@ def test_pattern_detection(names, prefix, suffix, first, width):
     assert p.numbers[0] == first
     assert p.name_of(first) in names
     assert p.numbers == tuple(sorted(p.numbers)) and len(p.numbers) == len(names)
+
+
+# a prefix ending in a digit would glue onto the number ("a7" + "10" reads as 710)
+_TEXT = st.text(alphabet="abcXYZ_-. 7", max_size=6).filter(lambda t: not t[-1:].isdigit())
+
+
+@settings(max_examples=150, deadline=None)
+@given(prefix=_TEXT, middle=st.text(alphabet="abc_-", max_size=3), width=st.integers(0, 6),
+       first=st.integers(0, 5000), count=st.integers(2, 30),
+       ext=st.sampled_from([".jpg", ".PNG", ".bmp", ".tif"]))
+def test_pattern_roundtrip_property(prefix, middle, width, first, count, ext):
+    """Any prefix (even with constant digits), any padding: names map back to numbers."""
+    suffix = middle + ext
+    names = [f"{prefix}{n:0{width}d}{suffix}" for n in range(first, first + count)]
+    p = find_image_pattern(names)
+    assert p.numbers == tuple(range(first, first + count))
+    assert [p.name_of(n) for n in p.numbers] == list(p.files)
+    assert sorted(p.files) == sorted(names)
 
 
 def test_pattern_numbers_follow_values_not_text_order():
