@@ -162,8 +162,11 @@ def render_frame(plan: ScenePlan, t: int, seed: int, layers: list[Layer] | None 
     """
     if layers is None:
         layers = layers_at(plan, t)
-    factor, _ = effects(plan, layers)
-    img = plan.background * factor[..., None]
+    if plan.shadow_factor is None and plan.highlight_factor is None:
+        img = plan.background.copy()
+    else:
+        factor, _ = effects(plan, layers)
+        img = plan.background * factor[..., None]
     W, H = plan.width, plan.height
     people = {p.pid: p for p in plan.people}
     for layer in layers:
@@ -178,11 +181,17 @@ def render_frame(plan: ScenePlan, t: int, seed: int, layers: list[Layer] | None 
         sil = r.labels[sub] > 0
         region = img[ya:yb, xa:xb]
         region[sil] = col[sub][sil]
-    img *= np.float32(_gain(plan, t))
+    gain = _gain(plan, t)
+    if gain != 1.0:
+        img *= np.float32(gain)
     if plan.noise_sigma > 0:
         rng = np.random.default_rng([seed, t])
-        img += np.float32(plan.noise_sigma) * rng.standard_normal((H, W, 3), dtype=np.float32)
-    out = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        noise = rng.standard_normal((H, W, 3), dtype=np.float32)
+        noise *= np.float32(plan.noise_sigma)
+        img += noise
+    np.rint(img, out=img)
+    np.clip(img, 0, 255, out=img)
+    out = img.astype(np.uint8)
     if plan.clock is not None:
         _draw_clock(out, plan, t)
     return out
