@@ -35,15 +35,15 @@ from hmtt.annotations import Annotation
 from hmtt.cli._common import add_common, print_json
 from hmtt.errors import HmttError
 
-__all__ = ["register", "available_trackers", "default_tracker", "DEFAULT_TRACKERS", "evaluate_run", "RunOutputs", "compare_runs",
-           "target_errors", "identity_tracks", "frame_count_series", "event_pairs",
+__all__ = ["register", "available_trackers", "default_tracker", "DEFAULT_TRACKERS",
+           "evaluate_run", "RunOutputs", "compare_runs", "target_errors", "identity_tracks", "frame_count_series", "event_pairs",
            "thesis_tables", "DEMO_SEQUENCE"]
 
 DEMO_SEQUENCE = "synth:groups"
 """The built-in synthetic scene ``hmtt-eval demo`` runs on."""
 
 SEQUENCE_HELP = ("an image folder, a video file, a MOTChallenge folder, a folder written by "
-                 "`hmtt-data synth`, or synth:SCENARIO[:SEED]")
+                 "`hmtt-data synth`, or synth:SCENARIO[:SEED[:WxH[:FRAMES]]]")
 
 
 # --------------------------------------------------------------------------- trackers
@@ -604,7 +604,7 @@ def register(subparsers) -> None:
                     "--pred), score against the ground truth and write DIR/metrics.json,\n"
                     "DIR/metrics.csv, DIR/report.html and DIR/recording.rrd.\n\n"
                     "SEQUENCE is an image folder, a video file, a MOTChallenge folder, a\n"
-                    "folder written by `hmtt-data synth`, or synth:SCENARIO[:SEED].\n"
+                    "folder written by `hmtt-data synth`, or synth:SCENARIO[:SEED[:WxH[:FRAMES]]].\n"
                     "An unknown --tracker name lists the installed trackers.",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sequence", metavar="SEQUENCE", help=SEQUENCE_HELP)
