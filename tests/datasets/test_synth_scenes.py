@@ -287,3 +287,8 @@ def test_write_scene(tmp_path):
     for name in names:
         assert (out / "frames" / name).read_bytes() == (out2 / "frames" / name).read_bytes()
     assert not (out2 / "masks").exists()
+    # rewriting a shorter scene into the same folder leaves no stale frames behind
+    (out / "frames" / "notes.txt").write_text("mine")
+    write_scene(generate("groups", n_frames=2), out, quiet=True)
+    assert sorted(p.name for p in (out / "frames").iterdir()) == [
+        "frame_000000.png", "frame_000001.png", "notes.txt"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import zlib
 from functools import cached_property
 from pathlib import Path
@@ -26,6 +27,7 @@ from hmtt.geometry import Box, Mask, Polygon
 __all__ = ["SynthScene", "generate", "write_scene", "mask_polygons"]
 
 MIN_SIZE, MAX_SIZE = 64, 4096
+_FRAME_NAME = re.compile(r"frame_(\d{6})\.png")
 
 
 def mask_polygons(mask: Mask) -> tuple[Polygon, ...]:
@@ -245,7 +247,9 @@ def write_scene(scene: SynthScene, out_dir: str | os.PathLike[str], *, quiet: bo
     ``000012_003_visible.png``), referenced by the records' ``mask_file`` (full) and
     ``visible_mask_file`` attribute.
 
-    Returns the output folder. Every file is written atomically.
+    Frames ``frame_NNNNNN.png`` left in ``frames/`` by an earlier, longer scene are
+    removed (the folder must read as this scene). Returns the output folder. Every file
+    is written atomically.
     """
     from hmtt._io import atomic_write_bytes
     from hmtt._progress import progress
@@ -253,6 +257,11 @@ def write_scene(scene: SynthScene, out_dir: str | os.PathLike[str], *, quiet: bo
 
     out = Path(out_dir)
     (out / "frames").mkdir(parents=True, exist_ok=True)
+    # frames left by an earlier, longer run would make the folder read as a longer sequence
+    for old in (out / "frames").glob("frame_*.png"):
+        m = _FRAME_NAME.fullmatch(old.name)
+        if m and int(m.group(1)) >= scene.n_frames:
+            old.unlink()
     for frame in progress(scene, total=len(scene), desc=f"synth {scene.scenario}", quiet=quiet):
         atomic_write_bytes(out / "frames" / f"frame_{frame.index:06d}.png", _png(frame.image))
     ann = scene.ground_truth()
