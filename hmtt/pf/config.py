@@ -43,6 +43,7 @@ class PFConfig:
     template_size: tuple[int, int] = (16, 32)  # (width, height) of the grey template A *(default)*
     colour_sigma: float = 0.1  # σ of eq. 4.45, on the Bhattacharyya distance *(default)*
     bins_per_channel: int = 8  # K = bins³ RGB bins (eqs. 4.41–4.42) *(default)*
+    histogram_parts: int = 1  # bands along the major axis, one histogram each (1 = thesis §4.7.7)
     bin_weighting: bool = True  # centre-surround bin weights, eqs. 4.46–4.47
     inner_margin: float = 0.1  # k_s of the safety margin, × max axis (§4.7.7.1: 0.1)
     outer_margin: float = 0.3  # k_s of the surround's outer border, × max axis (§4.7.7.1: 0.3)
@@ -87,6 +88,9 @@ class PFConfig:
         if not (isinstance(self.bins_per_channel, int) and 2 <= self.bins_per_channel <= 64):
             raise ValueError(f"bins_per_channel must be an integer in [2, 64]. "
                              f"Got {self.bins_per_channel!r}.")
+        if isinstance(self.histogram_parts, bool) or not isinstance(self.histogram_parts, int) \
+                or not 1 <= self.histogram_parts <= 8:
+            raise ValueError(f"histogram_parts must be an integer in [1, 8]. Got {self.histogram_parts!r}.")
         if not (0 <= self.inner_margin < self.outer_margin):
             raise ValueError("margins need 0 <= inner_margin < outer_margin. "
                              f"Got {self.inner_margin!r}, {self.outer_margin!r}.")

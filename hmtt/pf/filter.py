@@ -334,7 +334,8 @@ class ParticleFilter:
         """Histogram (colour) or template crop (grey) of one ellipse."""
         c = self.config
         if c.likelihood == "colour":
-            return lk.colour_histogram(feat["bins"], c.n_bins, cx, cy, along, across, angle)
+            return lk.colour_histogram(feat["bins"], c.n_bins, cx, cy, along, across, angle,
+                                       parts=c.histogram_parts)
         bb = Ellipse.make(cx, cy, max(along, 1e-3), max(across, 1e-3), angle).bounding_box()
         return lk.extract_template(feat["grey"], cx, cy, bb.w, bb.h, c.template_size).astype(np.float64)
 
@@ -342,7 +343,8 @@ class ParticleFilter:
                     cx: float, cy: float, along: float, across: float, angle: float) -> float:
         c = self.config
         if c.likelihood == "colour":
-            cand = lk.colour_histogram(feat["bins"], c.n_bins, cx, cy, along, across, angle)
+            cand = lk.colour_histogram(feat["bins"], c.n_bins, cx, cy, along, across, angle,
+                                       parts=c.histogram_parts)
             return lk.colour_likelihood(model, cand, c.colour_sigma, weights)
         bb = Ellipse.make(cx, cy, max(along, 1e-3), max(across, 1e-3), angle).bounding_box()
         return lk.template_likelihood(feat["grey"], model, cx, cy, bb.w, bb.h, c.grey_sigma)

@@ -9,7 +9,8 @@ Two appearance models (§4.7.3, §4.7.7):
   coefficient ``ρ``, distance ``d = sqrt(1 − ρ)`` and weight ``N(d; 0, σ²)``; with the
   centre-surround bin weights of eqs. 4.46–4.47, ``w_k = min(q*/q_k, 1)`` computed from the
   local background histogram ``q`` of the ring between two ellipses enlarged by
-  ``k_s · max(axes)`` (``k_s`` = 0.1 and 0.3), and ``ρ_w = Σ w_k sqrt(p_k p̂_k)``.
+  ``k_s · max(axes)`` (``k_s`` = 0.1 and 0.3), and ``ρ_w = Σ w_k sqrt(p_k p̂_k)``
+  renormalised (see :func:`bhattacharyya`).
 
 Geometry follows :mod:`hmtt.geometry`: pixel ``(col, row)`` has its centre at ``(col, row)``;
 a pixel belongs to an ellipse when its centre does. Ellipse axes here are full lengths
@@ -109,7 +110,7 @@ def ellipse_pixels(cx: float, cy: float, along: float, across: float, angle: flo
 
 
 def colour_histogram(bins: np.ndarray, n_bins: int, cx: float, cy: float, along: float,
-                     across: float, angle: float) -> np.ndarray | None:
+                     across: float, angle: float, *, parts: int = 1) -> np.ndarray | None:
     """Normalised colour histogram ``p`` of the pixels inside an ellipse (eq. 4.42).
 
     Parameters
@@ -117,18 +118,31 @@ def colour_histogram(bins: np.ndarray, n_bins: int, cx: float, cy: float, along:
     bins : (H, W) int ndarray from :func:`bin_image`
     n_bins : int, K
     cx, cy, along, across, angle : the ellipse (pixels, radians)
+    parts : int, keyword-only
+        1 (the thesis): one histogram. ``P > 1``: one histogram per band of the ellipse cut
+        across its ``along`` axis into ``P`` equal slices (band 0 at the end the angle points
+        away from, i.e. the head of an upright person with angle π/2).
 
     Returns
     -------
-    (K,) float64 ndarray summing to 1, or None when no pixel centre is inside the image part
-    of the ellipse.
+    (K,) float64 ndarray summing to 1 (``parts == 1``), or (P, K) with each non-empty band's
+    row summing to 1 and empty bands all zero; None when no pixel centre is inside the
+    image part of the ellipse.
     """
     x0, y0, mask = ellipse_pixels(cx, cy, along, across, angle, bins.shape[1], bins.shape[0])
     if not mask.any():
         return None
     win = bins[y0:y0 + mask.shape[0], x0:x0 + mask.shape[1]]
-    h = np.bincount(win[mask], minlength=n_bins).astype(float)
-    return h / h.sum()
+    if parts == 1:
+        h = np.bincount(win[mask], minlength=n_bins).astype(float)
+        return h / h.sum()
+    ys, xs = np.nonzero(mask)
+    u = ((xs + x0 - cx) * math.cos(angle) + (ys + y0 - cy) * math.sin(angle)) / max(along / 2.0, 1e-9)
+    band = np.clip(((u + 1.0) * 0.5 * parts).astype(np.int64), 0, parts - 1)
+    h = np.bincount(band * n_bins + win[ys, xs], minlength=parts * n_bins).astype(float)
+    h = h.reshape(parts, n_bins)
+    tot = h.sum(axis=1, keepdims=True)
+    return np.divide(h, tot, out=np.zeros_like(h), where=tot > 0)
 
 
 def surround_histogram(bins: np.ndarray, n_bins: int, cx: float, cy: float, along: float,
@@ -184,20 +198,38 @@ def bin_weights(q: np.ndarray | None, n_bins: int | None = None) -> np.ndarray:
 
 def bhattacharyya(p: np.ndarray, p_hat: np.ndarray, weights: np.ndarray | None = None) -> float:
     """Bhattacharyya coefficient ``ρ = Σ sqrt(p_k p̂_k)`` (eq. 4.44), or its bin-weighted
-    form ``ρ_w = Σ w_k sqrt(p_k p̂_k)`` (eq. 4.47)."""
+    form (eq. 4.47).
+
+    The weighted form is the coefficient of the two *weighted histograms* ``w_k p_k`` and
+    ``w_k p̂_k``, each renormalised to sum 1 as every histogram is (eq. 4.42):
+    ``ρ_w = Σ w_k sqrt(p_k p̂_k) / sqrt(Σ w_k p_k · Σ w_k p̂_k)``. The OCR of eq. 4.47 shows
+    the numerator only; without the renormalisation ``ρ_w`` of a target whose colours also
+    fill its surround tends to 0 for every candidate and the likelihood becomes flat.
+    """
     s = np.sqrt(np.asarray(p, float) * np.asarray(p_hat, float))
-    return float(np.dot(s, weights) if weights is not None else s.sum())
+    if weights is None:
+        return float(s.sum())
+    w = np.asarray(weights, float)
+    den = math.sqrt(float(np.dot(w, p)) * float(np.dot(w, p_hat)))
+    return float(np.dot(s, w) / den) if den > 0 else 0.0
 
 
 def colour_likelihood(model: np.ndarray, candidate: np.ndarray | None, sigma: float,
                       weights: np.ndarray | None = None) -> float:
     """Sample weight ``N(d; 0, σ²)`` with ``d = sqrt(1 − ρ_w)`` (eqs. 4.43, 4.45, 4.47).
 
-    A candidate with no pixel in the image (None) has likelihood 0.
+    For banded histograms ((P, K) arrays, see :func:`colour_histogram`) ``ρ`` is the mean of
+    the bands' coefficients (an empty band contributes 0). A candidate with no pixel in the
+    image (None) has likelihood 0.
     """
     if candidate is None:
         return 0.0
-    rho = min(max(bhattacharyya(model, candidate, weights), 0.0), 1.0)
+    if np.ndim(model) == 2:
+        rho = float(np.mean([bhattacharyya(m, c, weights) if c.any() else 0.0
+                             for m, c in zip(model, candidate)]))
+    else:
+        rho = bhattacharyya(model, candidate, weights)
+    rho = min(max(rho, 0.0), 1.0)
     return float(gaussian_pdf(math.sqrt(1.0 - rho), sigma))
 
 

@@ -99,8 +99,28 @@ def test_bhattacharyya_and_colour_likelihood():
     n0 = 1.0 / (math.sqrt(2 * math.pi) * 0.1)
     # d² = 1 − ρ = 0.5 → N(d; 0, 0.1²) = n0 · exp(−0.5 · 0.5 / 0.01)
     assert lk.colour_likelihood(p, q, 0.1) == pytest.approx(n0 * math.exp(-25.0))
-    w = np.array([0.5, 1.0, 1.0, 1.0])  # eq. 4.47: ρ_w = 0.5 · 0.5 = 0.25
-    assert lk.bhattacharyya(p, q, w) == pytest.approx(0.25)
-    assert lk.colour_likelihood(p, q, 0.1, w) == pytest.approx(n0 * math.exp(-37.5))
+    # eq. 4.47 on renormalised weighted histograms: Σ w sqrt(p q) = 0.5 · 0.5 = 0.25,
+    # Σ w p = Σ w q = 0.75 → ρ_w = 0.25 / 0.75 = 1/3, d² = 2/3
+    w = np.array([0.5, 1.0, 1.0, 1.0])
+    assert lk.bhattacharyya(p, q, w) == pytest.approx(1 / 3)
+    assert lk.colour_likelihood(p, q, 0.1, w) == pytest.approx(n0 * math.exp(-0.5 * (2 / 3) / 0.01))
+    assert lk.bhattacharyya(p, p, w) == pytest.approx(1.0)  # identical histograms still give 1
+    assert lk.bhattacharyya(p, q, np.array([0.0, 1.0, 0.0, 1.0])) == 0.0  # no weighted mass
     assert lk.colour_likelihood(p, p, 0.1) == pytest.approx(n0)
     assert lk.colour_likelihood(p, None, 0.1) == 0.0
+
+
+def test_banded_histograms_split_along_the_major_axis():
+    # upright circle (angle π/2: 'along' points down): band 0 is the top half (y < 10, red),
+    # band 1 the rest (blue); the centre row (u = 0) belongs to band 1
+    img = np.zeros((20, 20, 3), np.uint8)
+    img[:10] = (255, 0, 0)
+    img[10:] = (0, 0, 255)
+    h = lk.colour_histogram(lk.bin_image(img, 2), 8, 10.0, 10.0, 9.0, 9.0, math.pi / 2, parts=2)
+    assert h.shape == (2, 8)
+    assert h[0, 4] == 1.0 and h[1, 1] == 1.0
+    # a flipped target matches neither band: ρ = 0 → d = 1
+    flipped = h[::-1].copy()
+    n0 = 1.0 / (math.sqrt(2 * math.pi) * 0.1)
+    assert lk.colour_likelihood(h, flipped, 0.1) == pytest.approx(n0 * math.exp(-50.0))
+    assert lk.colour_likelihood(h, h, 0.1) == pytest.approx(n0)
