@@ -383,7 +383,7 @@ def render_report(data: ReportData, *, figures: bool = True) -> str:
 
     figs: list[tuple[str, str, str]] = []  # (title, caption, data URI)
     if figures:
-        if data.target_errors:
+        if any(te.frames.size for te in data.target_errors):
             figs.append(("Per-target position and size error",
                          "Signed error (result − ground truth, pixels) of each ground-truth "
                          "target over the frames where it is matched (Fig. 6.21).",

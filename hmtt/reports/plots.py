@@ -69,7 +69,7 @@ def error_curves(errors: Sequence[TargetErrors], measures: Sequence[str] = ERROR
         ax.set_ylabel(f"{_UNITS.get(m, m)} (px)")
         ax.grid(True, lw=0.3, alpha=0.6)
     axes[-1].set_xlabel("frame")
-    if errors and len(errors) <= 30:
+    if 0 < sum(1 for te in errors if te.frames.size) <= 30:
         axes[0].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, ncol=1 + len(errors) // 16,
                        title="target", title_fontsize=7, frameon=False)
     return png_data_uri(fig)

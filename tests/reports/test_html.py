@@ -152,6 +152,22 @@ def test_render_report_contents(tmp_path):
     assert not list((tmp_path / "sub").glob(".*tmp"))
 
 
+def test_render_report_with_targets_never_matched():
+    # every target missed: empty error series give no error figure (and no warning)
+    empty = [TargetErrors(1, [], {"x": [], "y": []}), TargetErrors(2, [], {"x": []})]
+    text = render_report(ReportData(target_errors=empty,
+                                    identity=[IdentityTrack(1, [0, 1], [-1, -1])]))
+    assert "Per-target position and size error" not in text
+    assert len(_images(text)) == 1  # the identity timeline
+
+
+def test_error_curves_with_some_empty_series():
+    from hmtt.reports.plots import error_curves
+
+    uri = error_curves([TargetErrors(1, [], {"x": []}), TargetErrors(2, [3, 4], {"x": [1, 2]})])
+    assert base64.b64decode(uri.split(",", 1)[1]).startswith(b"\x89PNG")
+
+
 def test_render_report_minimal_and_without_figures():
     text = render_report(ReportData(), figures=True)
     assert "No summary metrics." in text and _images(text) == []
