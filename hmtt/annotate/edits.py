@@ -19,6 +19,7 @@ reports a gap in a track that no such mark explains, and interpolation never fil
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from typing import Callable, Iterable
@@ -53,6 +54,8 @@ __all__ = [
     "accept",
     "mark_outside",
     "outside_frames",
+    "absent_frames",
+    "CVAT_OUTSIDE_ATTR",
     "next_free_id",
 ]
 
@@ -61,6 +64,9 @@ FrameRange = tuple[int, int]
 
 OUTSIDE_ATTR = "outside"
 """Target attribute listing the frame ranges in which the target is marked absent."""
+
+CVAT_OUTSIDE_ATTR = "cvat.outside"
+"""Target attribute of CVAT imports: space-separated frames of ``outside="1"`` shapes."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -190,6 +196,40 @@ def outside_frames(ann: Annotation, target_id: int, kind: Kind = Kind.SINGLE) ->
     return _parse_ranges(dict(t.attributes).get(OUTSIDE_ATTR), _name(kind, target_id))
 
 
+def _cvat_markers(t: Target) -> set[int] | None:
+    text = dict(t.attributes).get(CVAT_OUTSIDE_ATTR)
+    if text is None:
+        return None
+    try:
+        return {int(tok) for tok in text.split()}
+    except ValueError:
+        raise AnnotationError(f"{_name(t.kind, t.target_id)}: {CVAT_OUTSIDE_ATTR} must list "
+                              f"frame numbers. Got {text!r}.") from None
+
+
+def _format_markers(frames: Iterable[int]) -> str:
+    return " ".join(str(f) for f in sorted(set(frames)))
+
+
+def absent_frames(ann: Annotation, target_id: int, kind: Kind = Kind.SINGLE) -> set[int]:
+    """Frames in which the target is known to be absent: its ``outside`` marks, plus, for
+    each CVAT ``outside`` marker without a record at its frame, the frames from the marker
+    to the target's next record."""
+    out = outside_frames(ann, target_id, kind)
+    markers = _cvat_markers(_target(ann, target_id, kind))
+    if markers:
+        have = sorted(r.frame for r in ann.track(target_id, kind))
+        for m in markers:
+            if m in have:
+                continue
+            i = bisect.bisect_right(have, m)
+            end = have[i] if i < len(have) else (
+                ann.sequence.first_frame + ann.sequence.n_frames
+                if ann.sequence.n_frames is not None else m + 1)
+            out.update(range(m, max(end, m + 1)))
+    return out
+
+
 def mark_outside(ann: Annotation, target_id: int, frames: FrameRange, *,
                  kind: Kind = Kind.SINGLE, clear: bool = False) -> Annotation:
     """Mark the target absent in ``frames`` (deleting its records there), or with
@@ -199,8 +239,12 @@ def mark_outside(ann: Annotation, target_id: int, frames: FrameRange, *,
     marked = outside_frames(ann, target_id, kind)
     span = set(range(first, last + 1))
     marked = marked - span if clear else marked | span
-    ann = _replace_target(ann, dataclasses.replace(
-        t, attributes=_set_attr(t.attributes, OUTSIDE_ATTR, _format_ranges(marked))))
+    new_attrs = _set_attr(t.attributes, OUTSIDE_ATTR, _format_ranges(marked))
+    markers = _cvat_markers(t)
+    if markers is not None:  # keep a CVAT import's own markers in step
+        markers = markers - {first} if clear else markers | {first}
+        new_attrs = _set_attr(new_attrs, CVAT_OUTSIDE_ATTR, _format_markers(markers))
+    ann = _replace_target(ann, dataclasses.replace(t, attributes=new_attrs))
     if clear:
         return ann
     return ann.with_records(r for r in ann.records
@@ -376,17 +420,35 @@ def set_occluded(ann: Annotation, target_id: int, frames: FrameRange, *,
                                   "least 3 vertices.")
 
     def fn(r: TargetRecord) -> TargetRecord:
-        return r.replace(occluded=True, visible=not hidden,
-                         occluded_regions=r.occluded_regions if regs is None else regs)
+        return _caviar_appearance(r.replace(
+            occluded=True, visible=not hidden,
+            occluded_regions=r.occluded_regions if regs is None else regs))
 
     return _map_records(ann, target_id, frames, kind, fn, "occlude")
+
+
+_CAVIAR_APPEARANCE = "caviar.appearance"
+
+
+def _caviar_appearance(r: TargetRecord) -> TargetRecord:
+    """A CAVIAR import keeps ``<appearance>`` as an attribute that its writer uses as is:
+    keep it in step with the occluded flag, or the edit would not survive a save."""
+    text = r.attribute(_CAVIAR_APPEARANCE)
+    if text is None:
+        return r
+    if r.occluded and text != "occluded":
+        text = "occluded"
+    elif not r.occluded and text == "occluded":
+        text = "visible"
+    return r.replace(attributes=_set_attr(r.attributes, _CAVIAR_APPEARANCE, text))
 
 
 def set_visible(ann: Annotation, target_id: int, frames: FrameRange, *,
                 kind: Kind = Kind.SINGLE) -> Annotation:
     """Mark the target fully visible in ``frames`` (clears occlusion and its regions)."""
     return _map_records(ann, target_id, frames, kind,
-                        lambda r: r.replace(occluded=False, visible=True, occluded_regions=()),
+                        lambda r: _caviar_appearance(r.replace(occluded=False, visible=True,
+                                                               occluded_regions=())),
                         "mark visible")
 
 
@@ -467,21 +529,37 @@ def _remap(ann: Annotation, kind: Kind, mapping: Callable[[int, int], int], *,
         if t.kind == kind:
             for f in _parse_ranges(dict(t.attributes).get(OUTSIDE_ATTR), _name(kind, t.target_id)):
                 marks.setdefault(mapping(f, t.target_id), set()).add(f)
+    cvat: dict[int, set[int]] = {}
+    has_cvat: set[int] = set()
+    for t in ann.targets:
+        if t.kind == kind:
+            m = _cvat_markers(t)
+            if m is not None:
+                has_cvat.add(t.target_id)
+                for f in m:
+                    cvat.setdefault(mapping(f, t.target_id), set()).add(f)
     targets = []
     for t in ann.targets:
         if t.kind == kind:
             if t.target_id in drop:
                 continue
             tid = rename.get(t.target_id, t.target_id)
-            t = dataclasses.replace(t, target_id=tid, attributes=_set_attr(
-                t.attributes, OUTSIDE_ATTR, _format_ranges(marks.pop(tid, set()))))
+            at = _set_attr(t.attributes, OUTSIDE_ATTR, _format_ranges(marks.pop(tid, set())))
+            if t.target_id in has_cvat or tid in cvat:
+                at = _set_attr(at, CVAT_OUTSIDE_ATTR, _format_markers(cvat.pop(tid, set())))
+            t = dataclasses.replace(t, target_id=tid, attributes=at)
         elif kind == Kind.SINGLE and t.members:
             t = dataclasses.replace(t, members=tuple(dict.fromkeys(
                 rename.get(m, m) for m in t.members)))
         targets.append(t)
-    for tid, frames in sorted(marks.items()):  # an id that only has marks so far
-        if frames:
-            targets.append(Target(tid, kind, attributes=attrs({OUTSIDE_ATTR: _format_ranges(frames)})))
+    for tid in sorted(set(marks) | set(cvat)):  # an id that only has marks so far
+        a = {}
+        if marks.get(tid):
+            a[OUTSIDE_ATTR] = _format_ranges(marks[tid])
+        if cvat.get(tid):
+            a[CVAT_OUTSIDE_ATTR] = _format_markers(cvat[tid])
+        if a:
+            targets.append(Target(tid, kind, attributes=attrs(a)))
     try:
         return Annotation(ann.sequence, tuple(targets), tuple(records), tuple(events),
                           ann.provenance, ann.attributes)
@@ -667,7 +745,7 @@ def set_attribute(ann: Annotation, name: str, value: str | None, *,
     target (no frames) or of the target's records in ``frames``."""
     if not name or any(c.isspace() for c in name):
         raise AnnotationError(f"attribute names are non-empty words. Got {name!r}.")
-    if name == OUTSIDE_ATTR and target_id is not None and frames is None:
+    if name in (OUTSIDE_ATTR, CVAT_OUTSIDE_ATTR) and target_id is not None and frames is None:
         raise AnnotationError(f"{OUTSIDE_ATTR!r} is managed by the outside command.")
     if target_id is None:
         if frames is not None:

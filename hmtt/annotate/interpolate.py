@@ -11,9 +11,10 @@ Between consecutive keyframes ``k0`` (frame ``f0``) and ``k1`` (frame ``f1``) ev
 * parts present in both keyframes (head, feet …): linearly.
 
 Generated records are ``Source.INTERPOLATED`` with ``keyframe=False``; an existing
-non-keyframe record (interpolated or tracker-made) in between is replaced, a keyframe never
-is. A gap with a frame marked ``outside`` (:func:`hmtt.annotate.edits.mark_outside`) is
-not filled, nor one longer than ``max_gap``. The occluded flag is kept only when both
+non-keyframe record in between gets the new geometry but keeps its own occlusion flags,
+hidden regions and attributes; a keyframe is never touched. A gap with a frame marked absent (an ``outside`` mark of
+:func:`hmtt.annotate.edits.mark_outside`, or a CVAT ``outside`` marker:
+:func:`hmtt.annotate.edits.absent_frames`) is not filled, nor one longer than ``max_gap``. The occluded flag is kept only when both
 keyframes have it; hidden-region polygons are not interpolated.
 """
 
@@ -22,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hmtt.annotate.edits import FrameRange, outside_frames
+from hmtt.annotate.edits import FrameRange, absent_frames
 from hmtt.annotations import Annotation, Kind, Source, TargetRecord
 from hmtt.errors import AnnotationError
 from hmtt.geometry import Box, Ellipse, Polygon
@@ -127,15 +128,22 @@ def interpolate(ann: Annotation, *, target_id: int | None = None,
         track = ann.track(tid, k)
         kfs = [r for r in track if r.keyframe
                and (frames is None or frames[0] <= r.frame <= frames[1])]
-        marked = outside_frames(ann, tid, k)
+        marked = absent_frames(ann, tid, k)
         for k0, k1 in zip(kfs, kfs[1:]):
             gap = k1.frame - k0.frame - 1
             if gap <= 0 or (cfg.max_gap is not None and gap > cfg.max_gap):
                 continue
             if any(f in marked for f in range(k0.frame + 1, k1.frame)):
                 continue
+            existing = {r.frame: r for r in track if k0.frame < r.frame < k1.frame}
             for f in range(k0.frame + 1, k1.frame):
-                replaced[(f, k, tid)] = interpolate_records(k0, k1, f, cfg.easing)
+                new = interpolate_records(k0, k1, f, cfg.easing)
+                old = existing.get(f)
+                if old is not None:  # the geometry is regenerated, the frame's flags kept
+                    new = new.replace(visible=old.visible, occluded=old.occluded,
+                                      occluded_regions=old.occluded_regions,
+                                      attributes=old.attributes)
+                replaced[(f, k, tid)] = new
     if not replaced:
         return ann
     keep = [r for r in ann.records if (r.frame, r.kind, r.target_id) not in replaced]

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hmtt.annotate.edits import outside_frames
+from hmtt.annotate.edits import absent_frames
 from hmtt.annotations import Annotation, EventKind, Kind, Source
 from hmtt.errors import AnnotationError
 from hmtt.geometry import iou_boxes
@@ -111,7 +111,7 @@ def review(ann: Annotation, config: ReviewConfig | None = None) -> list[Issue]:
     for t in ann.targets:
         track = ann.track(t.target_id, t.kind)
         who = f"{name[t.kind]} {t.target_id}"
-        marked = outside_frames(ann, t.target_id, t.kind)
+        marked = absent_frames(ann, t.target_id, t.kind)
         for a, b in zip(track, track[1:]):
             ba, bb = _box(a), _box(b)
             if b.frame == a.frame + 1 and ba is not None and bb is not None:

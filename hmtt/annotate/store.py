@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from hmtt._io import atomic_write_bytes, sha256_file
-from hmtt.annotate.codec import apply_diff, diff, invert_diff
+from hmtt.annotate.codec import apply_diff, diff, diff_summary, invert_diff
 from hmtt.annotate.journal import JOURNAL_VERSION, Journal, undo_stacks
 from hmtt.annotations import Annotation
 from hmtt.errors import AnnotationError, LockedError
@@ -222,6 +222,7 @@ class AnnotationStore:
         self._ann: Annotation | None = None
         self._digest: str | None = None
         self.last_losses: list[str] = []
+        self.last_unsaved: str | None = None
         self.recovered: list[str] = []
 
     # ------------------------------------------------------------------ lifecycle
@@ -344,7 +345,8 @@ class AnnotationStore:
     def commit(self, new: Annotation, command: str, *, op: str = "edit",
                ref: int | None = None) -> Annotation:
         """Save ``new`` as the next state (journalled, then atomically written); returns
-        the annotation as it reads back from the file."""
+        the annotation as it reads back from the file. When the format could not hold all
+        of ``new``, :attr:`last_unsaved` summarises the difference (else None)."""
         old = self.annotation
         canonical, data, losses = self._serialise(new)
         digest = hashlib.sha256(data).hexdigest()
@@ -359,6 +361,9 @@ class AnnotationStore:
         self.journal.append(entry)   # (2) journalled first ...
         atomic_write_bytes(self.path, data)  # (3) ... then the file is replaced
         self._ann, self._digest, self.last_losses = canonical, digest, losses
+        # what the file's format could not keep of this edit (e.g. ellipses in CAVIAR)
+        unsaved = diff(new, canonical) if op == "edit" else {}
+        self.last_unsaved = diff_summary(unsaved) if unsaved else None
         return canonical
 
     def edit(self, fn: Callable[[Annotation], Annotation], command: str) -> Annotation:

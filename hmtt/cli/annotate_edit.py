@@ -44,6 +44,10 @@ def _add_store_args(p: argparse.ArgumentParser, *, json_flag: bool = True) -> No
 def _warn_losses(store) -> None:
     for loss in store.last_losses:
         print(f"hmtt-annotate: warning: the {store.format} format loses {loss}", file=sys.stderr)
+    if store.last_unsaved:
+        print(f"hmtt-annotate: warning: the {store.format} file could not keep all of this "
+              f"edit ({store.last_unsaved} differ once saved); convert to hmtt XML to keep "
+              "everything", file=sys.stderr)
 
 
 def _sequence_loader(gt_file: str, ann):
@@ -79,9 +83,11 @@ def _report(args, store, entry_cmd: str, ctx, *, dry_run: bool = False) -> None:
                     "changes": summary, "notes": list(ctx.notes) if ctx else [],
                     "dry_run": dry_run, "losses": store.last_losses})
         return
+    if args.quiet:
+        return
     for n in (ctx.notes if ctx else []):
         print(n)
-    if not args.quiet and not dry_run:
+    if not dry_run:
         first = entry_cmd.splitlines()[0] if entry_cmd else ""
         print(f"{args.gt_file}: entry {last.get('n')}: {first} ({summary})")
 
