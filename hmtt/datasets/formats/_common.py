@@ -149,3 +149,13 @@ def frame_range(ann) -> range:
     if not frames:
         return range(0)
     return range(frames[0], frames[-1] + 1)
+
+
+def record_box(r) -> "Box":
+    """``r.region_box()`` for the box-only formats, with numeric trouble (an ellipse so
+    large that its bounding box overflows) reported as :class:`AnnotationError`."""
+    try:
+        return r.region_box()
+    except (OverflowError, ValueError) as exc:
+        raise AnnotationError(f"frame {r.frame}, {r.kind} {r.target_id}: cannot derive a box "
+                              f"from the region: {exc}") from None

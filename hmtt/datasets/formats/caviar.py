@@ -72,7 +72,7 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord, attrs
-from hmtt.datasets.formats._common import (fmt_num, frame_range, located, parse_float, parse_int,
+from hmtt.datasets.formats._common import (record_box, fmt_num, frame_range, located, parse_float, parse_int,
                                            split_attrs, where)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
@@ -325,7 +325,7 @@ def _orientation(r: TargetRecord) -> str:
     if v is not None:
         return v
     if r.ellipse is not None:
-        return str(int(round(math.degrees(r.ellipse.angle))) % 180)
+        return str(int(round(math.degrees(r.ellipse.angle % math.pi))) % 180)
     return "0"
 
 
@@ -394,7 +394,7 @@ def _write_entity(parent, r: TargetRecord, t: Target | None, first: bool, last: 
     if r.confidence is not None:
         el.set("confidence", fmt_num(r.confidence))
     _sub_text(el, "orientation", _orientation(r))
-    b = r.region_box()
+    b = record_box(r)
     box = etree.SubElement(el, "box")
     xc, yc = b.centre
     for k, v in (("xc", xc), ("yc", yc), ("w", b.w), ("h", b.h)):

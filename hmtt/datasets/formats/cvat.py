@@ -44,7 +44,7 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord, attrs
-from hmtt.datasets.formats._common import (fmt_num, located, parse_bool01, parse_float,
+from hmtt.datasets.formats._common import (record_box, fmt_num, located, parse_bool01, parse_float,
                                            parse_int, where)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
@@ -261,7 +261,7 @@ def _shape(track, kind: str, frame: int, r: TargetRecord, *, outside: bool) -> N
     el.set("occluded", "0" if outside else ("1" if r.occluded else "0"))
     el.set("keyframe", "1" if outside else ("1" if r.keyframe else "0"))
     if kind == "box":
-        b = r.region_box()
+        b = record_box(r)
         x1, y1, x2, y2 = b.xyxy
         for k, v in (("xtl", x1), ("ytl", y1), ("xbr", x2), ("ybr", y2)):
             el.set(k, fmt_num(v))

@@ -26,7 +26,7 @@ import os
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, TargetRecord, attrs
-from hmtt.datasets.formats._common import fmt_num
+from hmtt.datasets.formats._common import record_box, fmt_num
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
 
@@ -155,7 +155,7 @@ def to_text(ann: Annotation) -> str:
     for r in ann.records:
         if r.kind != Kind.SINGLE:
             continue
-        b = r.region_box()
+        b = record_box(r)
         frame = r.frame - ann.sequence.first_frame + 1
         if frame < 1:
             raise AnnotationError(f"frame {r.frame} is before the sequence's first frame "

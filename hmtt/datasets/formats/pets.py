@@ -25,7 +25,7 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, TargetRecord
-from hmtt.datasets.formats._common import fmt_num, frame_range, located, parse_float, parse_int, where
+from hmtt.datasets.formats._common import record_box, fmt_num, frame_range, located, parse_float, parse_int, where
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
@@ -100,7 +100,7 @@ def to_bytes(ann: Annotation) -> bytes:
         fr = etree.SubElement(root, "frame", number=str(number))
         lst = etree.SubElement(fr, "objectlist")
         for r in ann.records_at(number, Kind.SINGLE):
-            b = r.region_box()
+            b = record_box(r)
             obj = etree.SubElement(lst, "object", id=str(r.target_id))
             xc, yc = b.centre
             etree.SubElement(obj, "box", h=fmt_num(b.h), w=fmt_num(b.w), xc=fmt_num(xc),
