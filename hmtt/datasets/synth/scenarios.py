@@ -28,8 +28,8 @@ FPS = 25.0
 class PersonTrack:
     """One person's per-frame state; arrays have shape (n_frames,), lengths in pixels.
 
-    ``active[t]`` is False where the person is not in the scene at all (before its first
-    or after its last waypoint)."""
+    ``active[t]`` is False where the person is not in the scene yet (before its first
+    waypoint)."""
 
     pid: int
     look: Look
@@ -64,6 +64,16 @@ class ScenePlan:
     clock: Box | None = None  # the clock overlay box (top-left)
     roi: Polygon | None = None
 
+    def __post_init__(self) -> None:
+        # frames must stay a pure function of (plan, index): freeze the shared arrays
+        for arr in (self.background, self.gain):
+            if arr is not None:
+                arr.setflags(write=False)
+        for p in self.people:
+            for arr in (p.x, p.y, p.height, p.aspect, p.phase, p.swing, p.active,
+                        p.look.texture):
+                arr.setflags(write=False)
+
 
 def _gait(x: np.ndarray, y: np.ndarray, h: np.ndarray, phase0: float) -> tuple[np.ndarray, np.ndarray]:
     """Gait phase advancing with the distance walked (one cycle per 0.75 h) and a swing
@@ -76,13 +86,14 @@ def _gait(x: np.ndarray, y: np.ndarray, h: np.ndarray, phase0: float) -> tuple[n
 
 def _waypoints(points: list[tuple[float, float, float]], n: int, W: int, H: int
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Piecewise-linear track through ``(frame, x/W, y/H)`` waypoints; inactive outside
-    the first and last waypoint frames (positions there are clamped)."""
+    """Piecewise-linear track through ``(frame, x/W, y/H)`` waypoints; inactive before the
+    first waypoint frame, standing still at the last waypoint after its frame (every
+    scenario ends its off-screen tracks outside the image)."""
     ts = np.array([p[0] for p in points], float)
     t = np.arange(n, dtype=float)
     x = np.interp(t, ts, [p[1] * W for p in points])
     y = np.interp(t, ts, [p[2] * H for p in points])
-    active = (t >= ts[0]) & (t <= ts[-1])
+    active = t >= ts[0]
     return x, y, active
 
 
