@@ -1,0 +1,134 @@
+"""hmtt-annotate stats / convert / validate, in-process through main()."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from hmtt.cli.annotate import main
+from conftest import require
+
+FEECP = "caviar_EnterExitCrossingPaths1front/feecp1gt.xml"
+
+
+def _run(capsys, *argv) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _count_cvml(text: str) -> dict:
+    """Independent count by regular expressions over the raw CVML text."""
+    frames, objects, groups = [], [], []
+    for number, chunk in re.findall(r'<frame number="(\d+)"\s*>(.*?)</frame>', text, re.S):
+        o = re.findall(r'<object id="(\d+)"', chunk)
+        g = re.findall(r'<group id="(\d+)"', chunk)
+        if o or g:
+            frames.append(int(number))
+        objects += o
+        groups += g
+    return {"frames": len(frames), "first_frame": min(frames) if frames else None,
+            "last_frame": max(frames) if frames else None, "targets": len(set(objects)),
+            "groups": len(set(groups)), "objects": len(objects), "group_records": len(groups),
+            "events": 0}
+
+
+@pytest.mark.parametrize("sub", ["stats", "convert", "validate"])
+def test_help(capsys, sub):
+    code, out, _ = _run(capsys, sub, "--help")
+    assert code == 0 and "--from" in out and "--json" in out
+
+
+@pytest.mark.slow
+def test_stats_match_an_independent_count_on_all_caviar_files(shared_data, capsys):
+    files = sorted((shared_data / "caviar_CAVIARDATA1_gt").glob("*/*.xml"))
+    assert len(files) == 30
+    for path in files + [require(shared_data / FEECP)]:
+        code, out, _ = _run(capsys, "stats", str(path), "--json")
+        assert code == 0
+        got = json.loads(out)
+        assert got["format"] == "caviar"
+        expected = _count_cvml(path.read_text(encoding="utf-8"))
+        assert {k: got[k] for k in expected} == expected, path
+
+
+def test_stats_feecp_and_tud_hand_values(shared_data, capsys):
+    code, out, _ = _run(capsys, "stats", str(require(shared_data / FEECP)), "--json")
+    got = json.loads(out)
+    # ids 0..3, group 0 = {0, 1} in frames 0-23, frames 27-93 empty
+    assert (got["targets"], got["groups"], got["group_records"], got["first_frame"],
+            got["last_frame"]) == (4, 1, 24, 0, 382)
+    code, out, _ = _run(capsys, "stats", str(require(shared_data / "tud_campus/gt/gt.txt")),
+                        "--json", "--from", "mot")
+    got = json.loads(out)
+    assert (got["objects"], got["targets"], got["frames"], got["first_frame"],
+            got["last_frame"], got["groups"]) == (359, 8, 71, 1, 71, 0)
+    code, out, _ = _run(capsys, "stats", str(require(shared_data / "tud_campus/gt/gt.txt")))
+    assert code == 0 and "objects" in out and "359" in out
+
+
+def test_convert_warns_about_what_is_dropped(shared_data, tmp_path, capsys):
+    src = require(shared_data / FEECP)
+    out_txt = tmp_path / "gt.txt"
+    code, out, err = _run(capsys, "convert", str(src), str(out_txt))
+    assert code == 0 and out_txt.exists()
+    assert "warning" in err and "24 group records" in err and "caviar -> mot" in err
+    assert len(out_txt.read_text().splitlines()) == 535
+    # lossless to hmtt XML: no warning
+    h = tmp_path / "gt.xml"
+    code, out, err = _run(capsys, "convert", str(src), str(h), "--json")
+    assert code == 0 and err == ""
+    info = json.loads(out)
+    assert info["lossless"] and info["to"] == "hmtt" and info["from"] == "caviar"
+    # and back to CAVIAR, explicitly
+    c = tmp_path / "back.xml"
+    code, _, err = _run(capsys, "convert", str(h), str(c), "--to", "caviar", "-q")
+    assert code == 0 and err == ""
+    code, out, _ = _run(capsys, "stats", str(c), "--json")
+    assert json.loads(out)["objects"] == 535
+
+
+def test_convert_errors(tmp_path, capsys):
+    src = tmp_path / "a.txt"
+    src.write_text("1,1,0,0,1,1\n")
+    code, _, err = _run(capsys, "convert", str(src), str(tmp_path / "out.dat"))
+    assert code == 1 and "out.dat" in err and "format" in err
+    code, _, _ = _run(capsys, "convert", str(src), str(tmp_path / "o.xml"), "--to", "nope")
+    assert code == 2
+    code, _, err = _run(capsys, "stats", str(tmp_path / "missing.xml"))
+    assert code == 1 and "missing.xml" in err
+
+
+def test_validate_exit_codes_and_messages(tmp_path, capsys):
+    good = tmp_path / "ok.txt"
+    good.write_text("1,1,0,0,1,1\n2,1,1,0,1,1\n")
+    code, out, _ = _run(capsys, "validate", str(good))
+    assert code == 0 and "valid" in out
+    bad = tmp_path / "bad.xml"
+    bad.write_bytes(b'<?xml version="1.0"?>\n<hmtt version="1">\n'
+                    b'<sequence name="" width="0" height="0" fps="0.0" first_frame="0" n_frames="2"/>\n'
+                    b'<targets/>\n<frames>\n<frame number="5">\n'
+                    b'<record target="3" kind="single" source="manual" keyframe="1" visible="1" '
+                    b'occluded="0"><box x="0" y="0" w="-1" h="1"/></record>\n'
+                    b'</frame>\n</frames>\n<events/>\n</hmtt>\n')
+    code, out, err = _run(capsys, "validate", str(bad))
+    assert code == 1
+    assert f"{bad}:7: <record>" in err and "undeclared" in err
+    assert f"{bad}:6: <frame>" in err and "outside the sequence range 0..1" in err
+    assert "negative box size" in err and "INVALID (3 problems)" in err
+    code, out, _ = _run(capsys, "validate", str(bad), "--json")
+    got = json.loads(out)
+    assert code == 1 and got["valid"] is False and len(got["problems"]) == 3
+    assert {p["line"] for p in got["problems"]} == {6, 7}
+
+
+def test_unsafe_xml_is_refused(tmp_path, capsys):
+    p = tmp_path / "x.xml"
+    p.write_bytes(b'<!DOCTYPE d [<!ENTITY e SYSTEM "file:///etc/passwd">]>\n<dataset name="&e;"/>')
+    code, _, err = _run(capsys, "stats", str(p), "--from", "caviar")
+    assert code == 1 and "entity" in err and "root:" not in err
+    code, out, err = _run(capsys, "validate", str(p))
+    assert code == 1 and "entity" in err
