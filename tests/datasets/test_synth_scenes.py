@@ -68,6 +68,14 @@ def test_same_seed_byte_identical_and_random_access(scenario):
     assert frames_hash(other, idx) != frames_hash(a, idx)
 
 
+def test_frames_beyond_the_script_keep_people_standing():
+    ann = generate("conditions", n_frames=305).ground_truth()
+    last = ann.track(3)[-5:]
+    assert [r.frame for r in last] == [300, 301, 302, 303, 304]
+    assert len({r.feet for r in last}) == 1  # standing still at the last waypoint
+    assert not ann.track(2) or ann.track(2)[-1].frame < 300  # 2 left the image before
+
+
 def test_bad_parameters():
     with pytest.raises(ConfigError, match="groups"):
         generate("nope")
