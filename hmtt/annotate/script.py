@@ -64,8 +64,8 @@ def _float(text: str) -> float:
 
 
 def parse_frames(text: str) -> tuple[int, int]:
-    """``"12"`` → ``(12, 12)``, ``"12-20"`` → ``(12, 20)`` (inclusive)."""
-    a, sep, b = text.partition("-")
+    """``"12"`` → ``(12, 12)``, ``"12-20"`` or ``"12:20"`` → ``(12, 20)`` (inclusive)."""
+    a, sep, b = text.partition(":" if ":" in text else "-")
     if a == "" and sep:  # a negative number is not a frame
         raise AnnotationError(f"expected FRAME or FIRST-LAST. Got {text!r}.")
     try:
@@ -73,6 +73,8 @@ def parse_frames(text: str) -> tuple[int, int]:
         last = int(b) if sep else first
     except ValueError:
         raise AnnotationError(f"expected FRAME or FIRST-LAST. Got {text!r}.") from None
+    if first < 0:
+        raise AnnotationError(f"frame numbers are non-negative. Got {text!r}.")
     if last < first:
         raise AnnotationError(f"frame range {text!r} ends before it starts.")
     return first, last

@@ -216,6 +216,12 @@ def _cmd_init(args) -> int:
 
         ann = Annotation(info, provenance=Provenance("hmtt-annotate", __version__))
         source = "(empty)"
+    outside = [r for r in ann.records if not info.first_frame <= r.frame <= seq.last_frame]
+    if outside:
+        raise AnnotationError(
+            f"{len(outside)} record(s) lie outside the sequence's frames {info.first_frame}.."
+            f"{seq.last_frame} (first at frame {outside[0].frame}); is the file for this "
+            "sequence, with the same frame numbering?")
     ann = edits.set_attribute(ann, SEQUENCE_ATTR, spec)
     command = f"init {args.sequence} {source}"
     store = AnnotationStore.create(args.out, ann, command=command, format=args.format,

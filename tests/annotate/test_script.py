@@ -87,6 +87,16 @@ def test_apply_error_names_line_and_command(small):
         apply_commands(small, cmds, EditContext())
 
 
+def test_frame_ranges():
+    from hmtt.annotate.script import parse_frames
+
+    assert parse_frames("12") == (12, 12)
+    assert parse_frames("12-20") == parse_frames("12:20") == (12, 20)
+    for bad in ("-3", "a-b", "5-", "3:1"):
+        with pytest.raises(AnnotationError):
+            parse_frames(bad)
+
+
 def test_mask_png_relative_to_base_dir(small, tmp_path):
     img = np.zeros((150, 200), np.uint8)
     img[30:36, 20:24] = 255

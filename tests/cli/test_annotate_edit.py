@@ -205,3 +205,27 @@ def test_propagate_accept_masks(capsys, gt, tmp_path):
     assert code == 0 and json.loads(out)["files"] == 2
     m = cv2.imread(str(out_dir / "full/t0001/000011.png"), cv2.IMREAD_UNCHANGED)
     assert (m > 0).sum() == 40
+
+
+def test_init_from_file_and_tracker_errors(capsys, tmp_path, seq_dir):
+    from hmtt.annotations import Annotation, SequenceInfo, TargetRecord
+    from hmtt.datasets.formats import save_annotation
+
+    src = tmp_path / "src.xml"
+    save_annotation(Annotation(SequenceInfo("x"), records=(
+        TargetRecord(2, 1, box=Box(1, 2, 3, 4)), TargetRecord(5, 1, box=Box(4, 2, 3, 4)))), src)
+    out = tmp_path / "from.xml"
+    code, text, _ = run(capsys, "init", seq_dir, "--out", out, "--from", src, "--json")
+    assert code == 0 and json.loads(text)["gt_objects"] == 2
+    ann = load_annotation(out)
+    assert ann.sequence.n_frames == 12 and [r.frame for r in ann.track(1)] == [2, 5]
+    save_annotation(Annotation(SequenceInfo("x"), records=(
+        TargetRecord(40, 1, box=Box(1, 2, 3, 4)),)), src)
+    code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "bad.xml", "--from", src)
+    assert code == 1 and "1 record(s) lie outside the sequence's frames 0..11" in err
+    code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "t.xml", "--from-tracker",
+                       "nosuch")
+    assert code == 1 and "unknown tracker 'nosuch'" in err
+    code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "t.xml", "--from", src,
+                       "--from-tracker", "hmtt")
+    assert code == 1 and "give one of" in err
