@@ -72,8 +72,8 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord, attrs
-from hmtt.datasets.formats._common import (record_box, fmt_num, frame_range, located, parse_float, parse_int,
-                                           split_attrs, where)
+from hmtt.datasets.formats._common import (fmt_num, frame_range, located, parse_float,
+                                           parse_int, record_box, split_attrs, where)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box

@@ -44,8 +44,8 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord, attrs
-from hmtt.datasets.formats._common import (record_box, fmt_num, located, parse_bool01, parse_float,
-                                           parse_int, where)
+from hmtt.datasets.formats._common import (fmt_num, located, parse_bool01, parse_float,
+                                           parse_int, record_box, where)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box, Polygon

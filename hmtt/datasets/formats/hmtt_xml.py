@@ -38,7 +38,7 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import (Annotation, Event, EventKind, Kind, Provenance, SequenceInfo,
-                              Source, Target, TargetRecord, attrs)
+                              Source, Target, TargetRecord)
 from hmtt.datasets.formats._common import fmt_exact, located, parse_float, where
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
@@ -186,7 +186,7 @@ def _float(el, name, path) -> float:
 
 
 def _bool(el, name) -> bool:
-    return el.get(name) in ("1", "true")
+    return el.get(name).strip() in ("1", "true")  # xs:boolean, whitespace collapsed
 
 
 def _int_list(text: str | None) -> tuple[int, ...]:

@@ -26,7 +26,7 @@ import os
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, TargetRecord, attrs
-from hmtt.datasets.formats._common import record_box, fmt_num
+from hmtt.datasets.formats._common import fmt_num, record_box
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
 
