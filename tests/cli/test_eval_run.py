@@ -194,6 +194,12 @@ def test_run_with_pred_writes_every_output(tmp_path, capsys):
     assert idx["image"] == (12, 1, 12)
     assert idx["gt/targets"] == (12, 1, 12) and idx["result/targets"] == (12, 1, 12)
     assert "errors/x/1" in idx and "errors/y/2" in idx
+    # the same inputs give byte-identical metrics and report (no timestamps)
+    again = tmp_path / "again"
+    assert _eval_main(["run", str(seq), "--pred", str(pred), "--out", str(again), "-q",
+                       "--no-recording"]) == 0
+    for name in ("metrics.json", "metrics.csv", "report.html"):
+        assert (again / name).read_bytes() == (out / name).read_bytes(), name
 
 
 def test_run_failures_are_clear(tmp_path, capsys):
