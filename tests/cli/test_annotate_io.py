@@ -131,3 +131,34 @@ def test_unsafe_xml_is_refused(tmp_path, capsys):
     assert code == 1 and "entity" in err and "root:" not in err
     code, out, err = _run(capsys, "validate", str(p))
     assert code == 1 and "entity" in err
+
+
+FORMATS_AND_NAMES = {"hmtt": "a.xml", "caviar": "a.caviar.xml", "pets": "a.pets.xml",
+                     "mot": "a.txt", "cvat": "a.cvat.xml"}
+
+
+@pytest.mark.parametrize("src", sorted(FORMATS_AND_NAMES))
+@pytest.mark.parametrize("dst", sorted(FORMATS_AND_NAMES))
+def test_convert_every_pair_keeps_single_target_boxes(tmp_path, capsys, src, dst):
+    from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord
+    from hmtt.datasets.formats import load_annotation, save_annotation
+    from hmtt.geometry import Box
+
+    ann = Annotation(sequence=SequenceInfo(name="pair", first_frame=1, n_frames=4),
+                     targets=(Target(1, label="person"), Target(2, label="person"),
+                              Target(0, Kind.GROUP, members=(1, 2))),
+                     records=(TargetRecord(1, 1, box=Box(10, 20, 30, 40)),
+                              TargetRecord(2, 1, box=Box(12, 20, 30, 40)),
+                              TargetRecord(2, 2, box=Box(50.5, 20, 30, 41)),
+                              TargetRecord(2, 0, kind=Kind.GROUP, box=Box(10, 20, 71, 41))))
+    a = tmp_path / ("in-" + FORMATS_AND_NAMES[src])
+    save_annotation(ann, a, src)
+    b = tmp_path / ("out-" + FORMATS_AND_NAMES[dst])
+    code, _, err = _run(capsys, "convert", str(a), str(b))
+    assert code == 0, err
+    assert ("group" in err) == (dst in ("pets", "mot", "cvat") and src in ("hmtt", "caviar"))
+    back = load_annotation(b)
+    boxes = sorted(r.box.xywh for r in back.records if r.kind == Kind.SINGLE)
+    assert boxes == [(10, 20, 30, 40), (12, 20, 30, 40), (50.5, 20, 30, 41)]
+    code, _, err = _run(capsys, "validate", str(b))
+    assert code == 0, err
