@@ -1,0 +1,43 @@
+"""Parameters of high-level tracking (§5.5), composed from the per-module configs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hmtt.highlevel.appearance import AppearanceConfig
+from hmtt.highlevel.association import AssociationConfig
+from hmtt.highlevel.meanshift import MeanShiftConfig
+from hmtt.highlevel.scene import SceneConfig
+
+__all__ = ["HighLevelConfig"]
+
+
+@dataclass(frozen=True, slots=True)
+class HighLevelConfig:
+    """High-level tracking parameters: TOML tables ``[appearance]``, ``[meanshift]``,
+    ``[scene]``, ``[association]`` plus the keys below. The three ablation switches are the
+    modules removed in the thesis's Table 6.7."""
+
+    appearance: AppearanceConfig = field(default_factory=AppearanceConfig)
+    meanshift: MeanShiftConfig = field(default_factory=MeanShiftConfig)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    association: AssociationConfig = field(default_factory=AssociationConfig)
+    bin_weighting: bool = True  # Table 6.7: bin weighting against background and partners in ABT
+    abt_updating: bool = True  # Table 6.7: appearance updating during ABT
+    motion_cues: bool = True  # Table 6.7: motion-cue pixel weighting in ABT
+    support_overlap: float = 0.3  # a target is under a blob when this share of its ellipse is covered (Algorithm 6, default)
+    max_lost_frames: int = 75  # frames a lost single-target HLT waits for identity recovery (default)
+    max_abt_frames: int = 150  # frames an HLT may be tracked by ABT alone before it counts as lost (default)
+    split_min_area: float = 0.25  # a blob splitting off a single HLT must have this share of its area to reveal a group (Fig. 5.45, default)
+    recovery_distance: float = 1.0  # a new LLT may take over an ABT-tracked HLT within this × max(h, w) of it (§5.5.8, default)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.support_overlap <= 1:
+            raise ValueError(f"support_overlap must be in (0, 1]. Got {self.support_overlap}.")
+        if self.max_lost_frames < 0 or self.max_abt_frames < 1:
+            raise ValueError("max_lost_frames must be >= 0 and max_abt_frames >= 1. "
+                             f"Got {self.max_lost_frames}, {self.max_abt_frames}.")
+        if not 0 < self.split_min_area <= 1:
+            raise ValueError(f"split_min_area must be in (0, 1]. Got {self.split_min_area}.")
+        if self.recovery_distance <= 0:
+            raise ValueError(f"recovery_distance must be > 0. Got {self.recovery_distance}.")

@@ -1,0 +1,663 @@
+"""High-level trackers (HLT): identities through grouping, splitting and occlusion (§5.5).
+
+One :class:`HighLevelTracker` per sequence. Call :meth:`HighLevelTracker.validation` with the
+frame's observations *before* the LLT bank updates (top-down validation, Algorithm 6), then
+:meth:`HighLevelTracker.update` with the LLT result. Per frame (Fig. 5.26):
+
+1. **Matching module** (§5.5.1–5.5.2): an HLT whose LLT has a validated observation is in
+   *motion-based tracking* (MBT): position and shape from the LLT, appearance updated while
+   the LLT is confirmed. A confirmed LLT without an HLT first tries to take over an existing
+   single HLT without observation (identity recovery, §5.5.8, and multiple LLT correspondence,
+   §5.5.9.2); otherwise a new HLT is instantiated — a *group* tracker when it lies over a
+   collision zone of existing targets, else a single target (*entering*, or *appearing* when
+   it comes out of a group).
+2. **Appearance-based tracking** (ABT, §5.5.6) for single HLTs without observation: a bank of
+   mean-shift runs, one per pool feature, fused robustly; models updated only when the fused
+   estimate is still similar to them.
+3. **Event management** (§5.5.7): collision map, interaction states (grouping, grouped,
+   splitting), group trackers' membership and dissolution, occlusion inference, scene events.
+4. Lost HLTs wait ``max_lost_frames`` for identity recovery; HLTs outside the ROI and its
+   border are removed.
+
+Single targets that entered together are tracked as one HLT; when a part of it splits off as
+a separate confirmed blob, the HLT is recognised as a group (it becomes a dissolving group
+tracker) and new single HLTs are created for the parts (Fig. 5.45).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from hmtt.annotations import EventKind
+from hmtt.geometry import Box, Ellipse, Mask
+from hmtt.highlevel.appearance import (N_FEATURES, ModelPool, feature_bins, hellinger,
+                                       safety_ellipse, variance_ratio)
+from hmtt.highlevel.association import shape_distance2
+from hmtt.highlevel.config import HighLevelConfig
+from hmtt.highlevel.interactions import (GroupState, InteractionState, SceneFacts,
+                                         collision_pairs, update_interactions)
+from hmtt.highlevel.meanshift import (MeanShiftResult, basin, bin_weights, combine_bin_weights,
+                                      fuse_positions, mean_shift, weighted_model)
+from hmtt.highlevel.scene import (SceneStatus, next_scene_status, occlusion_status,
+                                  region_fractions)
+from hmtt.highlevel.target_model import ring_histograms, target_histograms
+
+__all__ = ["Mode", "HLTSnapshot", "HLTEvent", "HighLevelResult", "HighLevelTracker"]
+
+
+class Mode(StrEnum):
+    """Operation mode of an HLT (§5.5.1)."""
+
+    MBT = "mbt"  # motion-based: an LLT with a validated observation
+    ABT = "abt"  # appearance-based: mean-shift
+    GROUP = "group"  # a group tracker (rectangle from the detection, no appearance model)
+
+
+@dataclass(frozen=True, slots=True)
+class HLTSnapshot:
+    """One HLT after a frame.
+
+    ``ellipse`` and ``box`` in pixels; ``members`` of a group; ``interaction`` its three bits
+    and partners; ``tracked`` False when lost (no LLT and no confident ABT); ``updating``
+    whether its appearance was updated this frame; ``llts`` its low-level trackers.
+    """
+
+    hlt_id: int
+    is_group: bool
+    ellipse: Ellipse
+    box: Box
+    mode: Mode
+    tracked: bool
+    members: tuple[int, ...]
+    interaction: InteractionState
+    occluded: bool
+    scene: SceneStatus
+    updating: bool
+    llts: tuple[int, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class HLTEvent:
+    """An event of the Table 6.5 vocabulary at a frame."""
+
+    kind: EventKind
+    frame: int
+    targets: tuple[int, ...]
+    partners: tuple[int, ...] = ()
+    group: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class HighLevelResult:
+    """Output of one frame: the live HLTs (by id) and the events of the frame."""
+
+    frame: int
+    trackers: tuple[HLTSnapshot, ...]
+    events: tuple[HLTEvent, ...]
+
+
+@dataclass
+class _HLT:
+    hlt_id: int
+    is_group: bool
+    ellipse: Ellipse
+    box: Box
+    created: int
+    llts: set[int] = field(default_factory=set)
+    pool: ModelPool | None = None
+    members: set[int] = field(default_factory=set)
+    interaction: InteractionState = field(default_factory=InteractionState)
+    occluded: bool = False
+    scene: SceneStatus = SceneStatus.ENTERING
+    mode: Mode = Mode.MBT
+    tracked: bool = True
+    updating: bool = False
+    observed: bool = False  # a validated observation this frame
+    abt_frames: int = 0
+    lost_frames: int = 0
+    confident_updates: int = 0
+    from_split: bool = False
+    velocity: tuple[float, float] = (0.0, 0.0)
+    last_distance: float = 0.0
+    mask: Mask | None = None  # silhouette of the frame's observation
+
+
+class HighLevelTracker:
+    """The high level of the architecture (§5.5). See the module docstring for the cycle.
+
+    Parameters
+    ----------
+    config : HighLevelConfig
+    roi, roi_border : (H, W) bool, optional
+        The ROI and the ROI grown by the security border (default: the whole image).
+    """
+
+    def __init__(self, config: HighLevelConfig | None = None, *, roi: np.ndarray | None = None,
+                 roi_border: np.ndarray | None = None) -> None:
+        self.config = config or HighLevelConfig()
+        self._roi = roi
+        self._roi_border = roi_border if roi_border is not None else roi
+        self._hlts: dict[int, _HLT] = {}
+        self._llt_owner: dict[int, int] = {}  # LLT id -> HLT id
+        self._next_id = 1
+        self._frame = -1
+        self._interactions: dict[int, InteractionState] = {}
+
+    # ------------------------------------------------------------------ top-down validation
+    def validation(self, observations, width: int, height: int) -> dict[int, list[int]]:
+        """Algorithm 6 (§5.5.9.1), run before the LLT bank: which observations must not be
+        validated for which LLTs. An observation covering two or more tracked targets is
+        validated only for group LLTs (never for a single target's); one covering one target
+        or fewer is not validated for a group's LLTs."""
+        out: dict[int, list[int]] = {}
+        singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
+        for j, blob in enumerate(observations):
+            under = self._targets_under(blob.mask, singles, width, height)
+            if len(under) >= 2:
+                refuse = [l for h in singles for l in h.llts]
+            else:
+                refuse = [l for h in self._hlts.values() if h.is_group for l in h.llts]
+            if refuse:
+                out[j] = sorted(refuse)
+        return out
+
+    def _targets_under(self, mask: Mask, hlts, width: int, height: int) -> list[int]:
+        """Tracked targets whose predicted ellipse is covered by ``mask`` for at least the
+        support share (the support-map count of Algorithm 6)."""
+        under = []
+        bb = mask.bounding_box()
+        for h in hlts:
+            e = self._predicted(h)
+            eb = e.bounding_box()
+            if (eb.x > bb.x + bb.w or bb.x > eb.x + eb.w or eb.y > bb.y + bb.h
+                    or bb.y > eb.y + eb.h):
+                continue
+            em = e.to_mask(width, height)
+            if em.area == 0:
+                continue
+            if em.intersection(mask).area >= self.config.support_overlap * em.area:
+                under.append(h.hlt_id)
+        return under
+
+    @staticmethod
+    def _predicted(h: _HLT) -> Ellipse:
+        vx, vy = h.velocity
+        e = h.ellipse
+        return Ellipse(e.cx + vx, e.cy + vy, e.major, e.minor, e.angle)
+
+    # ------------------------------------------------------------------ the cycle
+    def update(self, image: np.ndarray, frame: int, llt_result, *, foreground: np.ndarray | None,
+               background: np.ndarray | None) -> HighLevelResult:
+        """Process one frame.
+
+        Parameters
+        ----------
+        image : (H, W, 3) uint8 RGB frame
+        frame : the frame number
+        llt_result : :class:`hmtt.lowlevel.tracker.LowLevelResult` of this frame
+        foreground : (H, W) bool fused foreground mask (motion cue), or None
+        background : (H, W, 3) uint8 learnt background image (bin weighting), or None
+        """
+        cfg = self.config
+        self._frame = frame
+        h_img, w_img = image.shape[:2]
+        if self._roi is None:
+            self._roi = np.ones((h_img, w_img), bool)
+            self._roi_border = self._roi
+        events: list[HLTEvent] = []
+        for h in self._hlts.values():
+            h.observed = False
+            h.updating = False
+            h.mask = None
+        live = {t.track_id: t for t in llt_result.tracks}
+        # forget removed LLTs
+        for t in llt_result.removed:
+            owner = self._llt_owner.pop(t.track_id, None)
+            if owner is not None and owner in self._hlts:
+                self._hlts[owner].llts.discard(t.track_id)
+        for lid in list(self._llt_owner):
+            if lid not in live:
+                hid = self._llt_owner.pop(lid)
+                if hid in self._hlts:
+                    self._hlts[hid].llts.discard(lid)
+
+        # 1. matching module: MBT for HLTs whose LLT has an observation (§5.5.2)
+        for hid, h in sorted(self._hlts.items()):
+            best = None
+            for lid in sorted(h.llts):
+                t = live.get(lid)
+                if t is None or t.observation is None:
+                    continue
+                if best is None or (t.confirmed, -(t.d2 or 0.0)) > (best.confirmed, -(best.d2 or 0.0)):
+                    best = t
+            if best is None:
+                continue
+            self._motion_update(h, best, image, foreground)
+
+        # 2. new confirmed LLTs without an HLT
+        for t in sorted(llt_result.confirmed, key=lambda t: t.track_id):
+            if t.track_id in self._llt_owner or t.observation is None:
+                continue
+            self._new_confirmed_llt(t, image, foreground, events)
+
+        # 3. ABT for single HLTs without an observation (§5.5.6)
+        for hid, h in sorted(self._hlts.items()):
+            if h.observed:
+                continue
+            if h.is_group:
+                h.mode = Mode.GROUP
+                continue
+            self._appearance_track(h, image, foreground, background)
+
+        # 4. event management (§5.5.7)
+        self._event_management(image, events)
+        self._scene_events(events)
+        snaps = tuple(self._snapshot(h) for _, h in sorted(self._hlts.items()))
+        events.sort(key=lambda e: (e.kind.value, e.targets, e.partners))
+        return HighLevelResult(frame, snaps, tuple(events))
+
+    # ------------------------------------------------------------------ MBT
+    def _motion_update(self, h: _HLT, t, image: np.ndarray, foreground) -> None:
+        prev = h.ellipse
+        h.ellipse = t.ellipse
+        h.box = t.box if not h.is_group else (t.blob.box if t.blob is not None else t.box)
+        h.velocity = (float(t.state[1]), float(t.state[3]))
+        h.observed = True
+        h.tracked = True
+        h.lost_frames = 0
+        h.abt_frames = 0
+        h.mask = t.blob.mask if t.blob is not None else None
+        if h.is_group:
+            h.mode = Mode.GROUP
+            return
+        h.mode = Mode.MBT
+        if t.confirmed and h.pool is not None:
+            self._update_appearance(h, image, foreground, silhouette=self._silhouette_full(
+                h.mask, image.shape[1], image.shape[0]))
+        del prev
+
+    def _silhouette_full(self, mask: Mask | None, width: int, height: int) -> np.ndarray | None:
+        return None if mask is None else mask.to_full(width, height)
+
+    def _update_appearance(self, h: _HLT, image, foreground, *,
+                           silhouette: np.ndarray | None) -> None:
+        """Feature selection and model updating (§5.5.4–5.5.5) from the silhouette ∩ ellipse
+        (``silhouette``: (H, W) bool or None for the whole ellipse), occluded parts left out,
+        partners in the clutter class."""
+        cfg = self.config
+        hh, ww = image.shape[:2]
+        sil = silhouette
+        excluded = self._occluded_area(h, ww, hh) if h.occluded else None
+        hists = target_histograms(image, h.ellipse, silhouette=sil, excluded=excluded,
+                                  cfg=cfg.appearance)
+        if hists.sum() == 0:
+            return
+        ring = ring_histograms(image, h.ellipse, exclude=foreground, cfg=cfg.appearance)
+        if ring.sum() == 0:
+            ring = ring_histograms(image, h.ellipse, cfg=cfg.appearance)
+        partners = [self._partner_histograms(p, image) for p in self._partners(h)]
+        ratios = variance_ratio(hists, ring, [p for p in partners if p is not None],
+                                cfg.appearance.llr_floor)
+        pool = h.pool
+        pool.select(ratios)
+        pool.update({f: hists[f] for f in pool.features})
+        h.updating = True
+        h.confident_updates += 1
+        h.last_distance = 0.0
+
+    def _partner_histograms(self, p: _HLT, image) -> np.ndarray | None:
+        if p.is_group:
+            return None
+        return target_histograms(image, p.ellipse, silhouette=self._silhouette_full(
+            p.mask, image.shape[1], image.shape[0]), cfg=self.config.appearance)
+
+    def _partners(self, h: _HLT) -> list[_HLT]:
+        ids = h.interaction.grouping | h.interaction.splitting | h.interaction.grouped_with
+        return [self._hlts[i] for i in sorted(ids) if i in self._hlts]
+
+    def _occluded_area(self, h: _HLT, width: int, height: int) -> np.ndarray:
+        """The collision area with partners: pixels of the target's ellipse inside a
+        partner's ellipse (§5.5.7.2)."""
+        out = np.zeros((height, width), bool)
+        mine = h.ellipse.to_mask(width, height)
+        for p in self._partners(h):
+            out |= mine.intersection(p.ellipse.to_mask(width, height)).to_full(width, height)
+        return out
+
+    # ------------------------------------------------------------------ instantiation
+    def _new_confirmed_llt(self, t, image, foreground, events: list[HLTEvent]) -> None:
+        cfg = self.config
+        hh, ww = image.shape[:2]
+        mask = t.blob.mask if t.blob is not None else t.ellipse.to_mask(ww, hh)
+        in_roi, _ = region_fractions(mask, self._roi, self._roi_border)
+        if in_roi <= 0:
+            return  # an HLT needs an observation at least partly inside the ROI (§5.5.7.3)
+        # (a) identity recovery / multiple LLT correspondence: an existing single HLT without
+        # observation near this LLT, whose shape and appearance agree (§5.5.8, §5.5.9.2)
+        target = self._recover(t, image, mask)
+        if target is not None:
+            h = self._hlts[target]
+            h.llts.add(t.track_id)
+            self._llt_owner[t.track_id] = target
+            self._motion_update(h, t, image, foreground)
+            return
+        singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
+        under = self._targets_under(mask, singles, ww, hh)
+        # (b) over a collision zone of two or more targets: a group tracker (§5.5.2)
+        if len(under) >= 2:
+            g = self._create(t, is_group=True)
+            g.members = set(under)
+            g.mode = Mode.GROUP
+            events.append(HLTEvent(EventKind.GROUP, self._frame, tuple(sorted(under)), (),
+                                   g.hlt_id))
+            return
+        # (c) a part splitting off a single HLT that entered as several people (Fig. 5.45)
+        parent = self._split_parent(t, mask, ww, hh)
+        h = self._create(t, is_group=False)
+        h.pool = ModelPool(cfg.appearance)
+        if parent is not None:
+            h.from_split = True
+        self._update_appearance(h, image, foreground, silhouette=mask.to_full(ww, hh))
+        h.scene = next_scene_status(None, in_roi, region_fractions(mask, self._roi,
+                                                                   self._roi_border)[1],
+                                    from_split=h.from_split, cfg=cfg.scene)
+        if h.scene == SceneStatus.ENTERING:
+            events.append(HLTEvent(EventKind.ENTERING, self._frame, (h.hlt_id,)))
+        elif h.scene == SceneStatus.APPEARING:
+            events.append(HLTEvent(EventKind.APPEARING, self._frame, (h.hlt_id,)))
+        else:
+            events.append(HLTEvent(EventKind.OBSERVED, self._frame, (h.hlt_id,)))
+        if parent is not None:
+            self._reveal_group(parent, h, image, foreground, events)
+
+    def _create(self, t, *, is_group: bool) -> _HLT:
+        hid = self._next_id
+        self._next_id += 1
+        box = t.blob.box if (is_group and t.blob is not None) else t.box
+        h = _HLT(hid, is_group, t.ellipse, box, self._frame, llts={t.track_id})
+        h.velocity = (float(t.state[1]), float(t.state[3]))
+        h.observed = True
+        h.mask = t.blob.mask if t.blob is not None else None
+        self._hlts[hid] = h
+        self._llt_owner[t.track_id] = hid
+        return h
+
+    def _recover(self, t, image, mask: Mask) -> int | None:
+        """The single HLT (without observation) that this confirmed LLT continues, or None.
+
+        Candidates: single HLTs with no observing LLT — tracked by ABT or lost — whose
+        position is within ``recovery_distance·max(h, w)`` of the LLT (lost ones: anywhere),
+        whose shape passes the gate of the LLT's innovation covariance on (h, w, θ), and
+        whose learnt models pass the appearance gate (eq. 5.50) on the LLT's silhouette; the
+        nearest in mean appearance distance wins (§5.5.8)."""
+        cfg = self.config
+        hh, ww = image.shape[:2]
+        S = t.covariance[np.ix_([4, 6, 8], [4, 6, 8])] + np.diag([16.0, 16.0, 0.04])
+        from scipy.stats import chi2
+
+        gate3 = chi2.ppf(cfg.association.shape_confidence, 3)
+        sil = mask.to_full(ww, hh)
+        best: tuple[float, int] | None = None
+        for hid, h in sorted(self._hlts.items()):
+            if h.is_group or h.observed or h.pool is None or not h.pool.models:
+                continue
+            reach = cfg.recovery_distance * max(h.ellipse.major, h.ellipse.minor)
+            dist = math.hypot(h.ellipse.cx - t.ellipse.cx, h.ellipse.cy - t.ellipse.cy)
+            if h.tracked and dist > reach:
+                continue
+            if shape_distance2((h.ellipse.major, h.ellipse.minor, h.ellipse.angle),
+                               (t.ellipse.major, t.ellipse.minor, t.ellipse.angle), S) >= gate3:
+                continue
+            feats = sorted(h.pool.models)
+            cand = target_histograms(image, t.ellipse, silhouette=sil, features=feats,
+                                     cfg=cfg.appearance)
+            passed = []
+            for k, f in enumerate(feats):
+                mu, sigma, _ = h.pool.similarity_stats(f)
+                d = float(hellinger(h.pool.histogram(f), cand[k]))
+                if d < mu + cfg.association.appearance_gate * max(sigma, cfg.association.min_sigma):
+                    passed.append(d)
+            if len(passed) < cfg.association.min_features:
+                continue
+            score = float(np.mean(passed)) + (0.0 if h.tracked else 0.05)
+            if best is None or score < best[0]:
+                best = (score, hid)
+        return None if best is None else best[1]
+
+    def _split_parent(self, t, mask: Mask, width: int, height: int) -> int | None:
+        """A single HLT in MBT, not known to be in a group, whose safety area holds this new
+        blob of a substantial size: the HLT was tracking several people (Fig. 5.45)."""
+        cfg = self.config
+        for hid, h in sorted(self._hlts.items()):
+            if h.is_group or not h.observed or h.interaction.is_grouped or h.interaction.is_grouping:
+                continue
+            if mask.area < cfg.split_min_area * max(h.ellipse.area, 1.0):
+                continue
+            safety = safety_ellipse(h.ellipse, cfg.appearance)
+            if safety.contains(np.array([t.ellipse.cx]), np.array([t.ellipse.cy]))[0]:
+                return hid
+        return None
+
+    def _reveal_group(self, parent_id: int, split: _HLT, image, foreground,
+                      events: list[HLTEvent]) -> None:
+        """The parent HLT becomes a dissolving group tracker; its LLT now tracks a new single
+        HLT, and both parts are splitting from each other (Fig. 5.45)."""
+        parent = self._hlts[parent_id]
+        rest = _HLT(self._next_id, False, parent.ellipse, parent.box, self._frame,
+                    llts=set(parent.llts), pool=ModelPool(self.config.appearance))
+        self._next_id += 1
+        rest.observed = True
+        rest.mask = parent.mask
+        rest.from_split = True
+        rest.scene = SceneStatus.APPEARING
+        rest.velocity = parent.velocity
+        self._hlts[rest.hlt_id] = rest
+        for lid in rest.llts:
+            self._llt_owner[lid] = rest.hlt_id
+        parent.llts = set()
+        parent.is_group = True
+        parent.pool = None
+        parent.mode = Mode.GROUP
+        parent.members = {rest.hlt_id, split.hlt_id}
+        parent.observed = False
+        self._update_appearance(rest, image, foreground, silhouette=self._silhouette_full(
+            rest.mask, image.shape[1], image.shape[0]))
+        events.append(HLTEvent(EventKind.APPEARING, self._frame, (rest.hlt_id,)))
+        events.append(HLTEvent(EventKind.GROUP, self._frame,
+                               tuple(sorted(parent.members)), (), parent.hlt_id))
+
+    # ------------------------------------------------------------------ ABT
+    def _appearance_track(self, h: _HLT, image, foreground, background) -> None:
+        """Multiple-cue mean-shift bank and robust fusion (§5.5.6)."""
+        cfg = self.config
+        ms = cfg.meanshift
+        h.mode = Mode.ABT
+        h.abt_frames += 1
+        if h.pool is None or not h.pool.models:
+            h.tracked = False
+            h.lost_frames += 1
+            return
+        hh, ww = image.shape[:2]
+        start = self._predicted(h)
+        x0, y0, x1, y1 = basin(start, ww, hh, ms.basin_margin)
+        if x1 <= x0 or y1 <= y0:
+            h.tracked = False
+            h.lost_frames += 1
+            return
+        window = image[y0:y1, x0:x1]
+        pixel_w = np.ones((y1 - y0, x1 - x0))
+        if cfg.motion_cues and foreground is not None:
+            pixel_w = np.where(foreground[y0:y1, x0:x1], 1.0, ms.error_segmentation_rate)
+        partners = self._partners(h)
+        ys, xs = np.mgrid[y0:y1, x0:x1]
+        for p in partners:  # spatial exclusion (§5.5.6.5)
+            if p.is_group:
+                continue
+            inside = p.ellipse.contains(xs, ys)
+            pixel_w = np.where(inside, pixel_w * ms.spatial_exclusion_rate, pixel_w)
+        if h.occluded:  # occluded parts left out (§5.5.7.2)
+            occ = self._occluded_area(h, ww, hh)[y0:y1, x0:x1]
+            pixel_w = np.where(occ, 0.0, pixel_w)
+        feats = list(h.pool.features)
+        feats = [f for f in feats if f in h.pool.models]
+        bins = feature_bins(window, cfg.appearance.n_bins, feats)
+        results: list[MeanShiftResult] = []
+        gates: list[tuple[float, float]] = []
+        for k, f in enumerate(feats):
+            model = h.pool.histogram(f)
+            if cfg.bin_weighting:
+                ws = []
+                if background is not None:
+                    q = target_histograms(background, start, features=[f], cfg=cfg.appearance)[0]
+                    bw = bin_weights(q, ms.max_exclusion_background)
+                else:
+                    bw = np.ones_like(model)
+                for p in partners:
+                    if p.pool is not None and f in p.pool.models:
+                        ws.append(bin_weights(p.pool.histogram(f), ms.max_exclusion_partner))
+                model = weighted_model(model, combine_bin_weights(bw, ws))
+            r = mean_shift(bins[k], model, start, pixel_weights=pixel_w, origin=(x0, y0),
+                           n_bins=cfg.appearance.n_bins, cfg=ms)
+            results.append(r)
+            mu, sigma, _ = h.pool.similarity_stats(f)
+            gates.append((mu, sigma))
+        pos, keep = fuse_positions(results, gates, ms)
+        if pos is None:
+            pts = [(r.cx, r.cy) for r in results if r.converged] or [(r.cx, r.cy) for r in results]
+            pos = (float(np.mean([p[0] for p in pts])), float(np.mean([p[1] for p in pts])))
+            confident = False
+        else:
+            confident = True
+        new = Ellipse(pos[0], pos[1], h.ellipse.major, h.ellipse.minor, h.ellipse.angle)
+        h.velocity = (0.7 * h.velocity[0] + 0.3 * (new.cx - h.ellipse.cx),
+                      0.7 * h.velocity[1] + 0.3 * (new.cy - h.ellipse.cy))
+        h.ellipse = new
+        h.box = new.bounding_box()
+        # similarity at the fused position: update only when it is still good (§5.5.6.6)
+        hists = target_histograms(image, new, excluded=(self._occluded_area(h, ww, hh)
+                                                        if h.occluded else None),
+                                  features=feats, cfg=cfg.appearance)
+        dists = [float(hellinger(h.pool.histogram(f), hists[k])) for k, f in enumerate(feats)]
+        h.last_distance = float(np.mean(dists)) if dists else 1.0
+        good = confident and all(
+            dists[k] < h.pool.similarity_stats(f)[0] + ms.appearance_gate *
+            max(h.pool.similarity_stats(f)[1], ms.min_gate_sigma) for k, f in enumerate(feats)
+            if k in keep)
+        h.tracked = confident and h.abt_frames <= cfg.max_abt_frames
+        if h.tracked:
+            h.lost_frames = 0
+        else:
+            h.lost_frames += 1
+        if good and cfg.abt_updating and not h.occluded:
+            sil = foreground if (cfg.motion_cues and foreground is not None) else None
+            self._update_appearance(h, image, foreground, silhouette=sil)
+
+    # ------------------------------------------------------------------ events
+    def _event_management(self, image, events: list[HLTEvent]) -> None:
+        cfg = self.config
+        hh, ww = image.shape[:2]
+        singles = {hid: h for hid, h in self._hlts.items() if not h.is_group}
+        groups = {hid: h for hid, h in self._hlts.items() if h.is_group}
+        safety = {hid: safety_ellipse(h.ellipse, cfg.appearance) for hid, h in singles.items()}
+        collisions = collision_pairs(safety)
+        over_group: dict[int, int | None] = {}
+        for hid, h in singles.items():
+            over_group[hid] = None
+            for gid, g in sorted(groups.items()):
+                b = g.box
+                if b.x <= h.ellipse.cx <= b.x + b.w and b.y <= h.ellipse.cy <= b.y + b.h:
+                    over_group[hid] = gid
+                    break
+        facts = SceneFacts(collisions, over_group,
+                           {gid: GroupState(frozenset(g.members), g.observed)
+                            for gid, g in groups.items()})
+        states, ev = update_interactions(self._interactions, facts)
+        self._interactions = states
+        for kind, tid, partners, gid in ev:
+            events.append(HLTEvent(EventKind(kind), self._frame, (tid,), partners, gid))
+        for hid, h in singles.items():
+            h.interaction = states.get(hid, InteractionState())
+        # group membership and dissolution
+        for gid, g in sorted(groups.items()):
+            grouped = {hid for hid, s in states.items() if s.group == gid}
+            if grouped:
+                g.members = grouped | {m for m in g.members if m in singles and
+                                       states.get(m, InteractionState()).is_splitting}
+            alive_members = {m for m in g.members if m in singles}
+            still = any(collisions.get(m, frozenset()) & alive_members for m in alive_members)
+            if not g.observed and not still:
+                events.append(HLTEvent(EventKind.DISSOLVING, self._frame,
+                                       tuple(sorted(alive_members)), (), gid))
+                self._drop(gid)
+        # occlusion inference (§5.5.7.2)
+        for hid, h in singles.items():
+            if h.pool is None or not h.pool.models:
+                continue
+            share = self._collision_share(h, ww, hh)
+            f = h.pool.features[0] if h.pool.features else None
+            mu, sigma = (h.pool.similarity_stats(f)[:2] if f in h.pool.models else (0.0, 0.0))
+            was = h.occluded
+            h.occluded = occlusion_status(was, share, h.last_distance, mu, sigma,
+                                          can_update=h.updating, cfg=cfg.scene)
+            if h.occluded and not was:
+                partners = tuple(sorted(p.hlt_id for p in self._partners(h)))
+                events.append(HLTEvent(EventKind.OCCLUDED, self._frame, (hid,), partners))
+            elif was and not h.occluded:
+                events.append(HLTEvent(EventKind.OCCLUSION_END, self._frame, (hid,)))
+
+    def _collision_share(self, h: _HLT, width: int, height: int) -> float:
+        partners = [p for p in self._partners(h) if not p.is_group]
+        if not partners:
+            return 0.0
+        mine = h.ellipse.to_mask(width, height)
+        if mine.area == 0:
+            return 0.0
+        cover = Mask.empty()
+        for p in partners:
+            cover = cover.union(mine.intersection(p.ellipse.to_mask(width, height)))
+        return cover.area / mine.area
+
+    def _scene_events(self, events: list[HLTEvent]) -> None:
+        cfg = self.config
+        hh, ww = self._roi.shape
+        for hid, h in sorted(self._hlts.items()):
+            if h.created == self._frame:
+                continue
+            m = h.ellipse.to_mask(ww, hh) if not h.is_group else Mask(
+                int(h.box.x), int(h.box.y), np.ones((max(int(h.box.h), 1), max(int(h.box.w), 1)), bool))
+            in_roi, in_border = region_fractions(m, self._roi, self._roi_border)
+            prev = h.scene
+            h.scene = next_scene_status(prev, in_roi, in_border,
+                                        confident_updates=h.confident_updates,
+                                        low_confidence_abt=(h.mode == Mode.ABT and not h.tracked),
+                                        cfg=cfg.scene)
+            if h.scene == SceneStatus.EXITING and prev != SceneStatus.EXITING:
+                events.append(HLTEvent(EventKind.EXITING, self._frame, (hid,)))
+            removed = h.scene == SceneStatus.REMOVED
+            if not h.is_group and not h.observed and h.lost_frames > cfg.max_lost_frames:
+                removed = True
+            if h.is_group and not h.llts and not h.members:
+                removed = True
+            if removed:
+                events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
+                self._drop(hid)
+
+    def _drop(self, hid: int) -> None:
+        h = self._hlts.pop(hid, None)
+        if h is None:
+            return
+        for lid in h.llts:
+            self._llt_owner.pop(lid, None)
+        self._interactions.pop(hid, None)
+        for g in self._hlts.values():
+            g.members.discard(hid)
+
+    def _snapshot(self, h: _HLT) -> HLTSnapshot:
+        return HLTSnapshot(h.hlt_id, h.is_group, h.ellipse, h.box,
+                           Mode.GROUP if h.is_group else h.mode, h.tracked,
+                           tuple(sorted(h.members)), h.interaction, h.occluded, h.scene,
+                           h.updating, tuple(sorted(h.llts)))

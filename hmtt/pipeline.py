@@ -1,0 +1,329 @@
+"""The trackers of hmtt by name, and the full hierarchical tracker end to end (Fig. 5.1).
+
+:data:`TRACKERS` maps a name to a :class:`TrackerEntry`; calling an entry imports its module
+only then and runs it: ``TRACKERS["hmtt"](sequence, quiet=True) -> TrackingOutput``. Every
+runner takes the same keyword arguments (``config``: a config object or a TOML path;
+``regions``: :class:`~hmtt.detection.regions.SceneRegions` or a TOML path; ``quiet``;
+``keep_layers``: keep per-frame internals — blobs, class maps — for recordings) and returns a
+:class:`TrackingOutput`. An unknown name raises :class:`~hmtt.errors.ConfigError` listing the
+valid ones.
+
+The hierarchical tracker (:func:`run_hmtt`) per frame: detection level (§5.3) → top-down
+validation of the observations by the high level (Algorithm 6) → LLT bank (§5.4) → HLT
+(§5.5), which sees the frame, the foreground (motion cue) and the learnt background image.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from hmtt import __version__
+from hmtt.annotations import (Annotation, Event, Kind, Provenance, Source, Target, TargetRecord,
+                              attrs)
+from hmtt.config import config_to_dict, load_config
+from hmtt.datasets.sequence import Sequence
+from hmtt.errors import ConfigError, SequenceError
+from hmtt.geometry import Ellipse
+
+__all__ = ["PipelineConfig", "TrackingOutput", "TrackerEntry", "TRACKERS", "get_tracker",
+           "tracker_names", "run_hmtt", "run_llt", "resolve_regions", "with_low_level",
+           "LLT_ID_OFFSET"]
+
+LLT_ID_OFFSET = 1_000_000  # low-level tracks share the single-target namespace above this id
+
+
+def _detection_config():
+    from hmtt.detection.config import DetectionConfig
+
+    return DetectionConfig()
+
+
+def _lowlevel_config():
+    from hmtt.lowlevel.config import LowLevelConfig
+
+    return LowLevelConfig()
+
+
+def _highlevel_config():
+    from hmtt.highlevel.config import HighLevelConfig
+
+    return HighLevelConfig()
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """Parameters of the hierarchical tracker: TOML tables ``[detection]`` (§5.3),
+    ``[lowlevel]`` (§5.4) and ``[highlevel]`` (§5.5)."""
+
+    detection: Any = field(default_factory=_detection_config)  # hmtt.detection.config.DetectionConfig
+    lowlevel: Any = field(default_factory=_lowlevel_config)  # hmtt.lowlevel.config.LowLevelConfig
+    highlevel: Any = field(default_factory=_highlevel_config)  # hmtt.highlevel.config.HighLevelConfig
+
+
+def _load_pipeline_config(config: Any) -> PipelineConfig:
+    if config is None:
+        return PipelineConfig()
+    if isinstance(config, PipelineConfig):
+        return config
+    if isinstance(config, (str, Path)):
+        import tomllib
+
+        from hmtt.config import config_from_dict
+        from hmtt.detection.config import DetectionConfig
+        from hmtt.highlevel.config import HighLevelConfig
+        from hmtt.lowlevel.config import LowLevelConfig
+
+        p = Path(config)
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except FileNotFoundError as exc:
+            raise ConfigError(f"{p}: no such file") from exc
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
+        unknown = sorted(set(data) - {"detection", "lowlevel", "highlevel"})
+        if unknown:
+            raise ConfigError(f"{p}: unknown table(s) {unknown}; valid tables are "
+                              "['detection', 'highlevel', 'lowlevel'].")
+        try:
+            return PipelineConfig(
+                detection=config_from_dict(DetectionConfig, data.get("detection", {}), where="detection"),
+                lowlevel=config_from_dict(LowLevelConfig, data.get("lowlevel", {}), where="lowlevel"),
+                highlevel=config_from_dict(HighLevelConfig, data.get("highlevel", {}), where="highlevel"))
+        except ConfigError as exc:
+            raise ConfigError(f"{p}: {exc}") from exc
+    raise ConfigError(f"config must be a PipelineConfig or a TOML path. Got {type(config).__name__}.")
+
+
+@dataclass(frozen=True, eq=False)
+class TrackingOutput:
+    """What a tracker returns.
+
+    Attributes
+    ----------
+    result : Annotation — the tracks (``Source.TRACKER``), groups and events
+    low_level : Annotation or None — the confirmed low-level tracks, when the tracker has them
+    blobs : mapping frame number -> tuple of Ellipse, or None (``keep_layers``)
+    class_maps : mapping frame number -> (H, W) uint8 class map, or None (``keep_layers``)
+    class_names : mapping class id -> name for the class maps
+    parameters : the configuration used, as plain data
+    summary : counts and timing (``frames``, ``seconds``, ``fps`` …)
+    """
+
+    result: Annotation
+    low_level: Annotation | None = None
+    blobs: Mapping[int, tuple[Ellipse, ...]] | None = None
+    class_maps: Mapping[int, np.ndarray] | None = None
+    class_names: Mapping[int, str] = field(default_factory=dict)
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    summary: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TrackerEntry:
+    """A registered tracker: ``target`` is ``"module:function"``, imported when called."""
+
+    name: str
+    target: str
+    description: str
+
+    def __call__(self, sequence: Sequence, **kwargs) -> TrackingOutput:
+        mod, func = self.target.split(":")
+        return getattr(importlib.import_module(mod), func)(sequence, **kwargs)
+
+
+TRACKERS: dict[str, TrackerEntry] = {}
+
+
+def register_tracker(name: str, target: str, description: str) -> None:
+    """Add a tracker to :data:`TRACKERS`."""
+    if ":" not in target:
+        raise ValueError(f"tracker target must be 'module:function'. Got {target!r}.")
+    TRACKERS[name] = TrackerEntry(name, target, description)
+
+
+register_tracker("hmtt", "hmtt.pipeline:run_hmtt",
+                 "the hierarchical tracker: detection, LLT, HLT with appearance and events (Ch. 5)")
+register_tracker("llt", "hmtt.pipeline:run_llt",
+                 "detection level + low-level Kalman trackers only (§5.3-5.4)")
+
+
+def get_tracker(name: str) -> TrackerEntry:
+    if name not in TRACKERS:
+        raise ConfigError(f"unknown tracker {name!r}; valid trackers are {tracker_names()}")
+    return TRACKERS[name]
+
+
+def tracker_names() -> list[str]:
+    return sorted(TRACKERS)
+
+
+def resolve_regions(sequence: Sequence, regions: Any = None):
+    """Scene regions: a SceneRegions, a TOML path, or None for the sequence's own ROI
+    (synthetic scenes declare one) or the whole image."""
+    from hmtt.detection.regions import SceneRegions, load_regions
+    from hmtt.geometry import Polygon
+
+    if isinstance(regions, SceneRegions):
+        return regions
+    if isinstance(regions, (str, Path)):
+        return load_regions(regions)
+    if regions is not None:
+        raise ConfigError(f"regions must be SceneRegions or a TOML path. Got {type(regions).__name__}.")
+    roi = getattr(sequence, "roi", None)
+    if roi is not None:
+        return SceneRegions(roi=roi if isinstance(roi, Polygon) else roi.to_polygon())
+    return SceneRegions()
+
+
+def _llt_record(frame: int, t) -> TargetRecord:
+    return TargetRecord(frame=frame, target_id=LLT_ID_OFFSET + t.track_id, kind=Kind.SINGLE,
+                        ellipse=t.ellipse, box=t.box, source=Source.TRACKER,
+                        attributes=attrs({"llt.uncertainty_ratio": f"{t.uncertainty_ratio:.4g}"}))
+
+
+def with_low_level(result: Annotation, low_level: Annotation | None) -> Annotation:
+    """The result with the low-level tracks added as targets marked ``level = "llt"`` (the
+    evaluation counts them for Table 6.6 and never scores them as tracks)."""
+    if low_level is None:
+        return result
+    targets = list(result.targets) + [Target(t.target_id, t.kind, attributes=attrs({"level": "llt"}))
+                                      for t in low_level.targets]
+    return result.replace(targets=tuple(targets), records=result.records + low_level.records)
+
+
+def _check_length(sequence: Sequence, need: int, cfg) -> None:
+    if len(sequence) < need:
+        raise SequenceError(
+            f"{sequence.name}: {len(sequence)} frames, shorter than the detection level's "
+            f"training window (training_frames={cfg.training_frames} + threshold_frames="
+            f"{cfg.threshold_frames} = {need}); lower them in the [detection] table of the config")
+
+
+def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, quiet: bool = False,
+             keep_layers: bool = False) -> TrackingOutput:
+    """Run the hierarchical tracker (Chapter 5) over a sequence."""
+    from hmtt._progress import progress
+    from hmtt.detection.classes import PixelClass
+    from hmtt.detection.detector import Detector
+    from hmtt.highlevel.tracker import HighLevelTracker
+    from hmtt.lowlevel.tracker import LowLevelTracker
+
+    cfg = _load_pipeline_config(config)
+    regs = resolve_regions(sequence, regions)
+    det = Detector(cfg.detection, regs)
+    _check_length(sequence, det.frames_needed, cfg.detection)
+    t0 = time.perf_counter()
+    det.fit(sequence.iter_range(0, det.frames_needed))
+    masks = regs.masks(sequence.width, sequence.height)
+    llt = LowLevelTracker(cfg.lowlevel)
+    hlt = HighLevelTracker(cfg.highlevel, roi=masks.roi, roi_border=masks.border)
+    records: list[TargetRecord] = []
+    llt_records: list[TargetRecord] = []
+    events: list[Event] = []
+    blobs: dict[int, tuple[Ellipse, ...]] = {}
+    class_maps: dict[int, np.ndarray] = {}
+    bg_model, bg_image = None, None
+    n = 0
+    for frame in progress(sequence, total=len(sequence), desc=f"hmtt {sequence.name}", quiet=quiet):
+        n += 1
+        d = det.update(frame)
+        refuse = hlt.validation(d.observations, sequence.width, sequence.height)
+        lr = llt.update(d.observations, frame=frame.number, not_validated=refuse)
+        if det.model is not bg_model:
+            bg_model = det.model
+            bg_image = np.clip(bg_model.mean + 0.5, 0, 255).astype(np.uint8)
+        hr = hlt.update(frame.image, frame.number, lr, foreground=d.foreground, background=bg_image)
+        for s in hr.trackers:
+            if not s.tracked:
+                continue
+            inter = s.interaction
+            a = {"mode": s.mode.value, "scene": s.scene.value, "interaction": inter.name,
+                 "updating": int(s.updating), "llts": " ".join(map(str, s.llts))}
+            if inter.grouping:
+                a["grouping_partners"] = " ".join(map(str, sorted(inter.grouping)))
+            if inter.splitting:
+                a["splitting_partners"] = " ".join(map(str, sorted(inter.splitting)))
+            if inter.group is not None:
+                a["group"] = inter.group
+            if s.is_group:
+                records.append(TargetRecord(frame.number, s.hlt_id, Kind.GROUP, box=s.box,
+                                            members=s.members, source=Source.TRACKER,
+                                            attributes=attrs(a)))
+            else:
+                records.append(TargetRecord(frame.number, s.hlt_id, Kind.SINGLE, ellipse=s.ellipse,
+                                            box=s.box, occluded=s.occluded, source=Source.TRACKER,
+                                            attributes=attrs(a)))
+        for e in hr.events:
+            events.append(Event(e.kind, e.frame, e.targets, e.partners, e.group))
+        for t in lr.confirmed:
+            llt_records.append(_llt_record(frame.number, t))
+        if keep_layers:
+            blobs[frame.number] = tuple(b.ellipse for b in d.blobs)
+            if d.class_map is not None:
+                class_maps[frame.number] = d.class_map
+    seconds = time.perf_counter() - t0
+    params = {"tracker": "hmtt", **config_to_dict(cfg)}
+    prov = Provenance(tool="hmtt", version=__version__, parameters=attrs({"tracker": "hmtt"}))
+    result = Annotation(sequence=sequence.info(), records=tuple(records), events=tuple(events),
+                        provenance=prov)
+    low = Annotation(sequence=sequence.info(), records=tuple(llt_records), provenance=prov)
+    summary = {"tracker": "hmtt", "frames": n, "seconds": round(seconds, 3),
+               "fps": round(n / seconds, 2) if seconds > 0 else None,
+               "hlt_targets": len(result.target_ids(Kind.SINGLE)),
+               "hlt_groups": len(result.target_ids(Kind.GROUP)),
+               "llts_confirmed": len(low.target_ids(Kind.SINGLE)), "events": len(events)}
+    names = {int(c): c.name for c in PixelClass}
+    return TrackingOutput(result, low, blobs if keep_layers else None,
+                          class_maps if keep_layers else None, names, params, summary)
+
+
+def run_llt(sequence: Sequence, *, config: Any = None, regions: Any = None, quiet: bool = False,
+            keep_layers: bool = False) -> TrackingOutput:
+    """Detection + LLT bank only (§5.3–5.4): the confirmed low-level tracks are the result."""
+    from hmtt._progress import progress
+    from hmtt.detection.classes import PixelClass
+    from hmtt.lowlevel.pipeline import MotionTrackingConfig, track_sequence
+
+    if config is None:
+        mcfg = MotionTrackingConfig()
+    elif isinstance(config, MotionTrackingConfig):
+        mcfg = config
+    elif isinstance(config, (str, Path)):
+        mcfg = load_config(MotionTrackingConfig, config)
+    else:
+        raise ConfigError(f"config must be a MotionTrackingConfig or a TOML path. Got {type(config).__name__}.")
+    regs = resolve_regions(sequence, regions)
+    t0 = time.perf_counter()
+    records: list[TargetRecord] = []
+    blobs: dict[int, tuple[Ellipse, ...]] = {}
+    class_maps: dict[int, np.ndarray] = {}
+    created: set[int] = set()
+    n = 0
+    for step in progress(track_sequence(sequence, mcfg, regs), total=len(sequence),
+                         desc=f"llt {sequence.name}", quiet=quiet):
+        n += 1
+        created.update(step.tracks.created)
+        for t in step.tracks.confirmed:
+            records.append(TargetRecord(step.frame.number, t.track_id, Kind.SINGLE,
+                                        ellipse=t.ellipse, box=t.box, source=Source.TRACKER,
+                                        attributes=attrs({"llt.uncertainty_ratio": f"{t.uncertainty_ratio:.4g}"})))
+        if keep_layers:
+            blobs[step.frame.number] = tuple(b.ellipse for b in step.detection.blobs)
+            if step.detection.class_map is not None:
+                class_maps[step.frame.number] = step.detection.class_map
+    seconds = time.perf_counter() - t0
+    prov = Provenance(tool="hmtt", version=__version__, parameters=attrs({"tracker": "llt"}))
+    result = Annotation(sequence=sequence.info(), records=tuple(records), provenance=prov)
+    summary = {"tracker": "llt", "frames": n, "seconds": round(seconds, 3),
+               "fps": round(n / seconds, 2) if seconds > 0 else None,
+               "llts_created": len(created), "llts_confirmed": len(result.target_ids())}
+    names = {int(c): c.name for c in PixelClass}
+    return TrackingOutput(result, None, blobs if keep_layers else None,
+                          class_maps if keep_layers else None, names,
+                          {"tracker": "llt", **config_to_dict(mcfg)}, summary)
