@@ -15,8 +15,9 @@ Files next to ``GT.xml``:
   broken; any other lock raises :class:`~hmtt.errors.LockedError` naming the owner.
 * ``GT.xml.journal`` — see :mod:`hmtt.annotate.journal`.
 
-Every commit: (1) the new annotation is written to a temporary folder beside the file and
-read back (so the journal describes exactly what is on disk, whatever the format holds);
+Every commit: (1) the new annotation is serialised (hmtt XML, lossless, in memory; any
+other format is written to a temporary folder beside the file and read back, so the journal
+describes exactly what is on disk, whatever the format holds);
 (2) the journal entry is appended and fsynced; (3) the file is replaced atomically by
 :func:`hmtt._io.atomic_write_bytes` (temporary file, fsync, rename, directory fsync).
 A process killed at any moment leaves the old or the new valid file, and opening the
@@ -328,8 +329,15 @@ class AnnotationStore:
             self.recovered.append("the file changed outside the tool: undo stops here")
 
     def _serialise(self, ann: Annotation) -> tuple[Annotation, bytes, list[str]]:
-        """Write ``ann`` in the store's format into a temporary folder beside the file and
-        read it back: ``(canonical annotation, bytes, losses)``."""
+        """``(canonical annotation, bytes, losses)``: ``ann`` as the store's format holds it.
+
+        hmtt XML is lossless (exact float round trip), so its bytes are made in memory and
+        ``ann`` is already canonical; any other format is written into a temporary folder
+        beside the file and read back."""
+        if self.format == "hmtt":
+            from hmtt.datasets.formats.hmtt_xml import to_bytes
+
+            return ann, to_bytes(ann), []
         tmpdir = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.pending.",
                                        dir=self.path.parent))
         try:
