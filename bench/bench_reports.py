@@ -8,8 +8,10 @@ Usage::
 The annotations are the seeded random 1000-frame × 20-target case of the scoring benchmark
 (:func:`hmtt.evaluate._cases.random_case`: jittered ground-truth boxes with misses, false
 positives, identity swaps and hand-overs), standing in for a tracker's output; the frames
-are written once as JPEG files (640×480) into a temporary folder and read back through
-:func:`hmtt.datasets.open_sequence`, so the recording pays the real decode + re-encode cost.
+are written once as JPEG files (640×480, a smooth texture with mild noise, scrolling) into a
+temporary folder and read back through :func:`hmtt.datasets.open_sequence`, so the
+recording pays the real decode + re-encode cost. Then the recording of the real CAVIAR
+sequence with its ground truth, when ``--data`` holds it.
 """
 
 from __future__ import annotations
@@ -43,7 +45,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         frames = Path(tmp) / "frames"
         frames.mkdir()
-        base = rng.integers(0, 255, (480, 640, 3), dtype=np.uint8)
+        # smooth texture plus mild pixel noise: compresses like surveillance footage
+        coarse = rng.integers(0, 255, (30, 40, 3), dtype=np.uint8)
+        base = cv2.resize(coarse, (640, 480), interpolation=cv2.INTER_CUBIC)
+        base = np.clip(base + rng.integers(-4, 5, base.shape), 0, 255).astype(np.uint8)
         t0 = time.perf_counter()
         for f in range(1, args.frames + 1):
             img = np.roll(base, f, axis=1)
