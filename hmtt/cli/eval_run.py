@@ -35,7 +35,7 @@ from hmtt.annotations import Annotation
 from hmtt.cli._common import add_common, print_json
 from hmtt.errors import HmttError
 
-__all__ = ["register", "available_trackers", "default_tracker", "DEFAULT_TRACKERS",
+__all__ = ["register", "available_trackers", "DEFAULT_TRACKER",
            "evaluate_run", "RunOutputs", "compare_runs", "target_errors", "identity_tracks", "frame_count_series", "event_pairs",
            "thesis_tables", "DEMO_SEQUENCE"]
 
@@ -58,35 +58,25 @@ class TrackerRun:
     parameters: Mapping[str, object] = field(default_factory=dict)
 
 
-DEFAULT_TRACKERS = ("hmtt", "llt")
-"""``--tracker`` default: the first of these that is installed (the full hierarchical
-tracker once it exists; until then the detection + low-level stage). The choice is printed
-and recorded in ``metrics.json`` and the report."""
+DEFAULT_TRACKER = "hmtt"
+"""``--tracker`` default: the hierarchical tracker of Chapter 5."""
 
 
 def _registry() -> dict[str, str]:
-    """Tracker name → description, from the tracker registry of ``hmtt-track``
-    (:data:`hmtt.cli.track.TRACKERS`). Empty while no tracker is registered: ``run`` then
-    fails with a clear error, it never substitutes one."""
-    from hmtt.cli import track
-
-    reg = getattr(track, "TRACKERS", None) or {}
-    return {str(name): str(entry[1]) if isinstance(entry, tuple) and len(entry) > 1 else ""
-            for name, entry in reg.items()}
+    """Tracker name → description, from the tracker registry :data:`hmtt.pipeline.TRACKERS`
+    (``hmtt``, ``llt``, and ``pf``, ``baseline`` as they register). ``run`` fails with a
+    clear error for a name that is not there; it never substitutes a tracker."""
+    try:
+        from hmtt import pipeline
+    except ImportError:  # an installation without the tracking core
+        return {}
+    return {str(name): str(getattr(entry, "description", ""))
+            for name, entry in getattr(pipeline, "TRACKERS", {}).items()}
 
 
 def available_trackers() -> list[str]:
     """Names of the trackers that ``hmtt-eval run --tracker`` accepts."""
     return sorted(_registry())
-
-
-def default_tracker() -> str:
-    """The ``--tracker`` default (see :data:`DEFAULT_TRACKERS`)."""
-    reg = _registry()
-    for name in DEFAULT_TRACKERS:
-        if name in reg:
-            return name
-    return DEFAULT_TRACKERS[0]  # not installed: _check_tracker reports it
 
 
 def _check_tracker(name: str) -> None:
@@ -97,22 +87,56 @@ def _check_tracker(name: str) -> None:
                         "another tracker's output, pass it with --pred.")
 
 
-def _run_tracker(name: str, sequence, *, quiet: bool) -> TrackerRun:
-    """Run a registered tracker through ``hmtt-track``'s runner interface
-    (``TrackRequest`` in, ``TrackOutput`` out). A ``TrackOutput`` may carry ``layers``
-    (:class:`~hmtt.reports.recording.TrackerLayers`: blobs, class maps) for the recording."""
-    _check_tracker(name)
-    from hmtt.cli import track
+def _class_colours(names: Mapping[int, str]) -> dict[int, tuple[int, ...]]:
+    """Segmentation colours of Fig. 5.15a; background classes transparent so the frame
+    shows through."""
+    try:
+        from hmtt.detection.segmentation import CLASS_COLOURS
+    except ImportError:
+        return {}
+    out: dict[int, tuple[int, ...]] = {int(c): tuple(rgb) for c, rgb in CLASS_COLOURS.items()}
+    for cid, name in names.items():
+        if str(name).upper() in ("BGC", "BGI", "BB"):
+            out[int(cid)] = (0, 0, 0, 0)
+    return out
 
-    out = track._resolve(name)(track.TrackRequest(sequence=sequence, quiet=quiet))
-    result = getattr(out, "annotation", None)
-    if not isinstance(result, Annotation):
+
+def _run_tracker(name: str, sequence, *, quiet: bool, keep_layers: bool) -> TrackerRun:
+    """Run a tracker of :data:`hmtt.pipeline.TRACKERS`. Its low-level tracks join the
+    result as targets marked ``level = llt`` (counted by Table 6.6, never scored as tracks);
+    with ``keep_layers`` its blobs and class maps go to the recording (memory: one
+    ``H × W`` byte map per frame)."""
+    _check_tracker(name)
+    from hmtt.pipeline import get_tracker, with_low_level
+    from hmtt.reports.recording import TrackerLayers
+
+    out = get_tracker(name)(sequence, quiet=quiet, keep_layers=keep_layers)
+    if not isinstance(getattr(out, "result", None), Annotation):
         raise HmttError(f"tracker {name!r} returned {type(out).__name__} without a result "
                         "annotation.")
-    summary = dict(getattr(out, "summary", {}) or {})
-    return TrackerRun(result, getattr(out, "layers", None),
-                      {f"tracker.{k}": v for k, v in summary.items() if k != "seconds"
-                       and k != "fps"})
+    layers = None
+    if out.low_level is not None or out.blobs is not None or out.class_maps is not None:
+        maps = out.class_maps
+        layers = TrackerLayers(low_level=out.low_level, blobs=out.blobs,
+                               class_map=maps.get if maps is not None else None,
+                               class_names=dict(out.class_names),
+                               class_colours=_class_colours(out.class_names))
+    params = {f"tracker.{k}": v for k, v in (out.summary or {}).items()
+              if k not in ("seconds", "fps")}  # timings vary: kept out of the files
+    for k, v in _flat_params(out.parameters or {}).items():
+        params.setdefault(f"tracker.{k}", v)
+    return TrackerRun(with_low_level(out.result, out.low_level), layers, params)
+
+
+def _flat_params(obj: Mapping, prefix: str = "") -> dict[str, object]:
+    out: dict[str, object] = {}
+    for k, v in obj.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flat_params(v, key + "."))
+        else:
+            out[key] = v
+    return out
 
 
 # --------------------------------------------------------------------------- report inputs
@@ -529,7 +553,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     config = _eval_config(args)
     if not args.pred:
-        args.tracker = args.tracker or default_tracker()
+        args.tracker = args.tracker or DEFAULT_TRACKER
         _check_tracker(args.tracker)  # before the (possibly long) sequence opening
     sequence = open_sequence(args.sequence)
     gt, gt_path = _load_gt(args, sequence)
@@ -544,7 +568,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"running tracker {tracker} on {sequence.name} ({sequence.n_frames} frames)",
                   file=sys.stderr)
         t0 = time.perf_counter()
-        run = _run_tracker(tracker, sequence, quiet=args.quiet)
+        run = _run_tracker(tracker, sequence, quiet=args.quiet,
+                           keep_layers=not args.no_recording)
         timings["track"] = time.perf_counter() - t0
         result, layers, params = run.result, run.layers, dict(run.parameters)
     gt = _with_sequence(gt, sequence, f"ground truth {gt_path or args.sequence}")
@@ -611,8 +636,7 @@ def register(subparsers) -> None:
     p.add_argument("--gt", help="ground-truth file (default: the sequence's own)")
     p.add_argument("--gt-format", help="ground-truth format (default: from the file)")
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--tracker", help="tracker to run (default: hmtt once installed, "
-                     "else llt)")
+    src.add_argument("--tracker", help="tracker to run (default: hmtt)")
     src.add_argument("--pred", help="score this results file instead of running a tracker")
     p.add_argument("--pred-format", help="results format (default: from the file)")
     _add_output_options(p)
@@ -622,7 +646,7 @@ def register(subparsers) -> None:
         "demo", help=f"run, score and report on the built-in synthetic scene {DEMO_SEQUENCE}",
         description=f"`hmtt-eval run {DEMO_SEQUENCE} --out DIR`: the default tracker on the "
                     "built-in synthetic scene with its exact ground truth.")
-    p.add_argument("--tracker", help="tracker to run (default: hmtt once installed, else llt)")
+    p.add_argument("--tracker", help="tracker to run (default: hmtt)")
     p.add_argument("--seed", type=int, help="scene seed (default 0)")
     p.add_argument("--frames", type=int, help="number of frames (default: the scenario's)")
     _add_output_options(p)

@@ -103,17 +103,13 @@ def test_compare_bad_input(tmp_path):
     eval_run.compare_runs([a, b], tmp_path / "o", names=["p", "q"])
 
 
-def test_default_tracker_prefers_hmtt_then_llt(monkeypatch):
-    from hmtt.cli import track
+def test_tracker_names_come_from_the_pipeline_registry(monkeypatch):
+    from hmtt import pipeline
 
-    monkeypatch.setattr(track, "TRACKERS", {"llt": ("m:f", "low level"), "pf": ("m:g", "")},
-                        raising=False)
-    assert eval_run.default_tracker() == "llt"
-    assert eval_run.available_trackers() == ["llt", "pf"]
-    monkeypatch.setattr(track, "TRACKERS", {"llt": ("m:f", ""), "hmtt": ("m:h", "")})
-    assert eval_run.default_tracker() == "hmtt"
-    monkeypatch.setattr(track, "TRACKERS", {})
-    assert eval_run.default_tracker() == "hmtt"
+    assert eval_run.DEFAULT_TRACKER == "hmtt"
+    assert eval_run.available_trackers() == sorted(pipeline.TRACKERS)
+    monkeypatch.setattr(pipeline, "TRACKERS", {})
+    assert eval_run.available_trackers() == []
     with pytest.raises(HmttError, match=re.escape(
             "unknown tracker 'hmtt'; available trackers: none (no tracker is installed yet).")):
         eval_run._check_tracker("hmtt")
@@ -123,7 +119,7 @@ def test_unknown_tracker_names_the_available_ones():
     names = ", ".join(eval_run.available_trackers()) or "none (no tracker is installed yet)"
     with pytest.raises(HmttError, match=re.escape(
             f"unknown tracker 'no-such-tracker'; available trackers: {names}.")):
-        eval_run._run_tracker("no-such-tracker", None, quiet=True)
+        eval_run._run_tracker("no-such-tracker", None, quiet=True, keep_layers=False)
 
 
 # --------------------------------------------------------------------------- end to end
@@ -260,7 +256,7 @@ def _trackable_folder(tmp_path):
 
 
 @pytest.mark.skipif("llt" not in eval_run.available_trackers(),
-                    reason="the llt tracker is not registered in hmtt.cli.track yet")
+                    reason="the llt tracker is not registered in hmtt.pipeline")
 def test_run_a_registered_tracker(tmp_path, capsys):
     from hmtt.reports.recording import read_recording_index
 
@@ -277,6 +273,9 @@ def test_run_a_registered_tracker(tmp_path, capsys):
     assert m["IDF1"] > 0.5 and m["FP"] + m["FN"] < 9  # 18 ground-truth records
     idx = read_recording_index(out / "recording.rrd")
     assert idx["image"] == (90, 1, 90) and idx["result/targets"] == (90, 1, 90)
+    # the tracker's internals: blobs and the class map with its annotation context
+    assert idx["result/blobs"] == (90, 1, 90)
+    assert idx["result/segmentation"][0] >= 2 and idx["result/segmentation"][2] == 90
 
 
 @pytest.mark.skipif(not Path("/usr/bin/chromium").exists(),
