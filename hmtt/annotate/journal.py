@@ -87,6 +87,7 @@ class Journal:
         """Append one entry and fsync it."""
         line = json.dumps(entry, sort_keys=True, separators=(",", ":"), allow_nan=False)
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        size = os.fstat(fd).st_size
         try:
             data = (line + "\n").encode()
             view = memoryview(data)
@@ -94,8 +95,20 @@ class Journal:
                 n = os.write(fd, view)
                 view = view[n:]
             os.fsync(fd)
+        except BaseException:
+            try:  # leave no partial line behind (a full disk, an interrupt)
+                os.ftruncate(fd, size)
+            except OSError:
+                pass
+            raise
         finally:
             os.close(fd)
+
+    def drop_last(self, n: int) -> None:
+        """Remove the entry numbered ``n`` when it is the last one (a save that failed)."""
+        entries, _ = self.read()
+        if entries and entries[-1].get("n") == n:
+            self.rewrite(entries[:-1])
 
     def rewrite(self, entries: list[dict[str, Any]]) -> None:
         """Replace the journal atomically (recovery only)."""

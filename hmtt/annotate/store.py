@@ -101,6 +101,9 @@ class FileLock:
                 continue
             except FileNotFoundError:
                 raise AnnotationError(f"{self.target}: its folder does not exist.") from None
+            except OSError as exc:
+                raise AnnotationError(f"{self.target}: cannot create the lock file {self.path}: "
+                                      f"{exc.strerror or exc}.") from None
             if fcntl is not None:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
@@ -366,8 +369,20 @@ class AnnotationStore:
             entry["diff"] = diff(old, canonical)
         else:
             entry["ref"] = ref
-        self.journal.append(entry)   # (2) journalled first ...
-        atomic_write_bytes(self.path, data)  # (3) ... then the file is replaced
+        try:
+            self.journal.append(entry)   # (2) journalled first ...
+        except OSError as exc:
+            raise AnnotationError(f"{self.journal.path}: cannot write the journal "
+                                  f"({exc.strerror or exc}); nothing was changed.") from None
+        try:
+            atomic_write_bytes(self.path, data)  # (3) ... then the file is replaced
+        except OSError as exc:
+            try:
+                self.journal.drop_last(n)
+            except OSError:
+                pass  # the next open drops it: its 'before' digest is the file's
+            raise AnnotationError(f"{self.path}: cannot save ({exc.strerror or exc}); the file "
+                                  "is unchanged.") from None
         self._ann, self._digest, self.last_losses = canonical, digest, losses
         # what the file's format could not keep of this edit (e.g. ellipses in CAVIAR)
         unsaved = diff(new, canonical) if op == "edit" else {}

@@ -133,3 +133,55 @@ def test_corrupt_journal_middle_line_is_reported(small, tmp_path):
     with pytest.raises(AnnotationError, match="line 1: corrupt journal entry"):
         AnnotationStore(gt).open()
     assert not lock_path(gt).exists()  # a failed open releases the lock
+
+
+def test_a_failed_save_leaves_file_and_journal_as_they_were(small, tmp_path, monkeypatch):
+    import hmtt.annotate.store as store_mod
+
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        before = gt.read_bytes()
+        entries = st.entries()
+
+        def full_disk(path, data):
+            raise OSError(28, "No space left on device")
+
+        monkeypatch.setattr(store_mod, "atomic_write_bytes", full_disk)
+        with pytest.raises(AnnotationError, match="cannot save .No space left on device.; the "
+                                                  "file is unchanged"):
+            st.commit(edits.relabel(st.annotation, 1, "x"), "relabel 1 x")
+        assert gt.read_bytes() == before and st.entries() == entries
+        monkeypatch.undo()
+        st.commit(edits.relabel(st.annotation, 1, "y"), "relabel 1 y")
+        st.undo()
+        assert load_annotation(gt) == small
+
+
+def test_only_one_of_several_processes_gets_the_lock(small, tmp_path):
+    """Four processes try at the same moment; the winner holds the lock until all have
+    answered, so exactly one gets it whatever the start-up delays."""
+    import time
+
+    gt = tmp_path / "GT.xml"
+    AnnotationStore.create(gt, small, command="init").close()
+    release = tmp_path / "release"
+    code = ("import os, sys, time; from hmtt.annotate.store import FileLock\n"
+            "from hmtt.errors import LockedError\n"
+            "l = FileLock(sys.argv[1])\n"
+            "time.sleep(max(0.0, float(sys.argv[2]) - time.time()))\n"
+            "try:\n    l.acquire(); print('got', flush=True)\n"
+            "except LockedError:\n    print('locked', flush=True); sys.exit(0)\n"
+            "while not os.path.exists(sys.argv[3]):\n    time.sleep(0.02)\n"
+            "l.release()\n")
+    start = time.time() + 1.5
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(gt), str(start), str(release)],
+                              stdout=subprocess.PIPE, text=True) for _ in range(4)]
+    try:
+        outs = [p.stdout.readline().strip() for p in procs]
+    finally:
+        release.touch()
+        for p in procs:
+            p.wait(timeout=30)
+            p.stdout.close()
+    assert sorted(outs) == ["got", "locked", "locked", "locked"]
+    assert not lock_path(gt).exists()
