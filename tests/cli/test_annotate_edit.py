@@ -229,3 +229,35 @@ def test_init_from_file_and_tracker_errors(capsys, tmp_path, seq_dir):
     code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "t.xml", "--from", src,
                        "--from-tracker", "hmtt")
     assert code == 1 and "give one of" in err
+
+
+def test_remaining_edit_subcommands(capsys, gt):
+    main(["add-target", str(gt), "1", "-q"])
+    main(["add-target", str(gt), "2", "-q"])
+    for f in (0, 1):
+        main(["set-region", str(gt), "1", str(f), "box", "10", "10", "10", "20", "-q"])
+        main(["set-region", str(gt), "2", str(f), "box", "60", "10", "10", "20", "-q"])
+    assert run(capsys, "set-part", gt, 1, 0, "feet", 15, 30)[0] == 0
+    assert run(capsys, "remove-part", gt, 1, 0, "feet")[0] == 0
+    assert load_annotation(gt).records_at(0)[0].parts == ()
+    assert run(capsys, "occlude", gt, 2, "0-1", "--hidden")[0] == 0
+    assert [r.visible for r in load_annotation(gt).track(2)] == [False, False]
+    assert run(capsys, "visible", gt, 2, "1")[0] == 0
+    assert [(r.visible, r.occluded) for r in load_annotation(gt).track(2)] == [
+        (False, True), (True, False)]
+    assert run(capsys, "event", "add", gt, "grouping", 1, "--targets", "1,2")[0] == 0
+    assert run(capsys, "event", "add", gt, "exiting", 1, "--targets", "2")[0] == 0
+    code, _, err = run(capsys, "event", "remove", gt, "--frame", 1)
+    assert code == 1 and "2 events match frame=1 (#0, #1)" in err
+    assert run(capsys, "event", "remove", gt, "exiting")[0] == 0
+    assert [e.kind for e in load_annotation(gt).events] == [EventKind.GROUPING]
+    assert run(capsys, "event", "remove", gt, "--index", 0)[0] == 0
+    assert load_annotation(gt).events == ()
+    assert run(capsys, "set-attr", gt, "pose", "walk", "--target", 1, "--frames", "0-1")[0] == 0
+    assert run(capsys, "unset-attr", gt, "pose", "--target", 1, "--frames", "0")[0] == 0
+    assert [r.attribute("pose") for r in load_annotation(gt).track(1)] == [None, "walk"]
+    # identical boxes are an error-level finding: --strict exits 1
+    main(["set-region", str(gt), "2", "1", "box", "10", "10", "10", "20", "-q"])
+    code, out, _ = run(capsys, "review", gt, "--strict")
+    assert code == 1 and "identical-boxes" in out and "targets 1 and 2" in out
+    assert run(capsys, "review", gt)[0] == 0
