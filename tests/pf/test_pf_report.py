@@ -1,0 +1,75 @@
+"""The §6.2 report: thesis numbers quoted verbatim, self-contained HTML, the CLI."""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _pf_scenes import crossing  # noqa: E402
+
+from hmtt.pf import PFConfig
+from hmtt.pf.experiment import ExperimentConfig, run_experiment
+from hmtt.reports import pf_report
+
+THESIS = Path(__file__).resolve().parents[3] / "shared" / "seed" / "thesis.txt"
+
+
+def test_thesis_lines_are_verbatim_quotes():
+    if not THESIS.is_file():
+        pytest.skip(f"thesis text not available at {THESIS}")
+    text = re.sub(r"\s+", " ", THESIS.read_text(encoding="utf-8"))
+    for line in (pf_report.THESIS_TABLE_6_1_LINES + pf_report.THESIS_TABLE_6_2_LINES
+                 + pf_report.THESIS_TABLE_6_3_LINES + tuple(pf_report.THESIS_QUOTES.values())):
+        assert line in text, line
+
+
+def test_thesis_tables_parsed():
+    th = pf_report.thesis_tables()
+    assert th["table_6_1"][0] == [49.5101, 50.4899] and len(th["table_6_1"]) == 6
+    assert th["table_6_2"]["without"][1] == [3.8864, 0.1182]
+    assert th["table_6_2"]["with"][5] == [0.1233, 0.0840]
+    assert th["table_6_2"]["mean_star"] == {"without": [0.1216, 0.1177], "with": [0.0851, 0.0963]}
+    assert th["table_6_3"]["mean"] == [40.1, 28.2] and th["table_6_3"]["rows"][5] == [45.5, 29.0]
+
+
+@pytest.fixture(scope="module")
+def small_result():
+    cfg = ExperimentConfig(seeds=(3,), n_frames=20, n_samples=40, base=PFConfig())
+    return run_experiment(cfg, scene_factory=lambda name, seed, n: crossing(n, seed=seed))
+
+
+def test_write_report_self_contained(small_result, tmp_path):
+    paths = pf_report.write_report(small_result, tmp_path / "out")
+    assert {"report", "results", "fig_6_2", "samples", "errors"} <= set(paths)
+    page = paths["report"].read_text(encoding="utf-8")
+    assert "Table 6.1" in page and "Table 6.2" in page and "Table 6.3" in page and "Fig. 6.2" in page
+    assert "seeds <b>3</b>" in page
+    assert "49.5101" in page and "3.8864" in page and "45.5" in page  # thesis numbers beside ours
+    assert page.count("data:image/png;base64,") == 3
+    assert "http://" not in page and "https://" not in page and "<script" not in page
+    data = json.loads(paths["results"].read_text(encoding="utf-8"))
+    assert data["config"]["seeds"] == [3]
+    assert paths["fig_6_2"].read_bytes()[:4] == b"\x89PNG"
+
+
+def test_json_clean_replaces_nan():
+    assert pf_report.json_clean({"a": [float("nan"), 1.0], 2: float("inf")}) == {"a": [None, 1.0], "2": None}
+
+
+def test_cli_runs_and_writes(tmp_path, capsys):
+    pytest.importorskip("hmtt.datasets.synth")
+    from hmtt.cli.pf_experiment import main
+
+    assert main(["--out", str(tmp_path / "r"), "--seeds", "0", "--frames", "4",
+                 "--conditions", "full", "--quiet", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["config"]["n_frames"] == 4 and "table_6_3" in out["tables"]
+    assert (tmp_path / "r" / "pf_report.html").is_file()
+    assert main(["--out", str(tmp_path / "r"), "--frames", "1", "--quiet"]) == 1
+    assert main(["--help"]) == 0
+    assert main([]) == 2
