@@ -6,8 +6,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = ROOT.parent / "shared" / "data"
+from _shared import ROOT, SHARED_DATA, require  # noqa: F401  (re-exported for old imports)
 
 
 @pytest.fixture(scope="session")
@@ -17,10 +16,3 @@ def shared_data() -> Path:
         pytest.skip(f"real sequences not available: {SHARED_DATA} is absent "
                     "(it is beside the project checkout on developer machines and CI)")
     return SHARED_DATA
-
-
-def require(path: Path) -> Path:
-    """Skip the calling test when ``path`` (inside the shared data) does not exist."""
-    if not path.exists():
-        pytest.skip(f"shared data file missing: {path}")
-    return path

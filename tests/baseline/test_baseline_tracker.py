@@ -93,7 +93,7 @@ def test_config_validation_and_round_trip():
 
 def test_real_sequence_tud_campus(shared_data):
     """Regression band on TUD-Campus (71 frames): the baseline must keep tracking people."""
-    from conftest import require
+    from _shared import require
     from hmtt.datasets import open_sequence
     from hmtt.datasets.formats import load_annotation
     from hmtt.evaluate import score

@@ -8,7 +8,7 @@ import re
 import pytest
 
 from hmtt.cli.annotate import main
-from conftest import require
+from _shared import require
 
 FEECP = "caviar_EnterExitCrossingPaths1front/feecp1gt.xml"
 

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import require
+from _shared import require
 from hmtt.cli.eval import main
 
 KEYS = "MOTA MOTP IDF1 IDP IDR HOTA DetA AssA LocA IDSW FP FN MT PT ML Frag".split()

@@ -13,7 +13,7 @@ from hmtt.datasets.formats import caviar, detect_format, hmtt_xml, load_annotati
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import FormatError
 from hmtt.geometry import Box, Ellipse
-from conftest import require
+from _shared import require
 
 FEECP = "caviar_EnterExitCrossingPaths1front/feecp1gt.xml"
 

@@ -8,7 +8,7 @@ from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, Tar
 from hmtt.datasets.formats import detect_format, load_annotation, mot, save_annotation
 from hmtt.errors import FormatError
 from hmtt.geometry import Box
-from conftest import require
+from _shared import require
 
 
 def test_tud_campus_gt_is_359_records_of_8_targets(shared_data, tmp_path):

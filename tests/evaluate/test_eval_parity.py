@@ -16,7 +16,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import require
+from _shared import require
 from hmtt.evaluate._cases import case_arrays
 from hmtt.evaluate.clear import clear_motmetrics, clear_native
 from hmtt.evaluate.config import ClearBackend, EvalConfig

@@ -8,7 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from conftest import require
+from _shared import require
 from hmtt.annotations import Annotation, SequenceInfo, TargetRecord
 from hmtt.config import config_from_dict, config_to_dict, dumps_toml
 from hmtt.evaluate import SUMMARY_KEYS, EvalConfig, MatchKind, score
