@@ -161,20 +161,25 @@ go into the file, and its spec is kept (attribute 'sequence') for propagate.
 
 
 def _run_tracker(name: str, seq, quiet: bool):
-    from hmtt.annotations import Source
+    """Run a tracker of :data:`hmtt.pipeline.TRACKERS` (the contract ``hmtt-eval run`` uses:
+    ``get_tracker(name)(sequence, quiet=...)`` returns an object whose ``result`` is an
+    Annotation) and mark its records as tracker-made keyframes to review."""
+    from hmtt.annotations import Annotation, Source
     from hmtt.errors import HmttError
 
     try:
-        import hmtt.pipeline as pipeline  # type: ignore[import-not-found]
-        reg = dict(getattr(pipeline, "TRACKERS", None) or {})
+        from hmtt import pipeline  # type: ignore[attr-defined]
     except ImportError:
-        reg = {}
+        pipeline = None
+    reg = dict(getattr(pipeline, "TRACKERS", None) or {}) if pipeline is not None else {}
     if name not in reg:
         names = ", ".join(sorted(reg)) or "none (no tracker is installed yet)"
         raise HmttError(f"unknown tracker {name!r}; available trackers: {names}.")
-    out = reg[name](seq, quiet=quiet)
-    result = out if hasattr(out, "records") else getattr(out, "result", None)
-    if result is None or not hasattr(result, "records"):
+    get = getattr(pipeline, "get_tracker", None)
+    run = get(name) if get is not None else reg[name]
+    out = run(seq, quiet=quiet)
+    result = out if isinstance(out, Annotation) else getattr(out, "result", None)
+    if not isinstance(result, Annotation):
         raise HmttError(f"tracker {name!r} returned {type(out).__name__}, not an annotation.")
     return result.with_records(r.replace(source=Source.TRACKER, keyframe=True)
                                for r in result.records)

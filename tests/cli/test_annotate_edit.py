@@ -225,7 +225,7 @@ def test_init_from_file_and_tracker_errors(capsys, tmp_path, seq_dir):
     assert code == 1 and "1 record(s) lie outside the sequence's frames 0..11" in err
     code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "t.xml", "--from-tracker",
                        "nosuch")
-    assert code == 1 and "unknown tracker 'nosuch'" in err
+    assert code == 1 and "unknown tracker 'nosuch'; available trackers:" in err
     code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "t.xml", "--from", src,
                        "--from-tracker", "hmtt")
     assert code == 1 and "give one of" in err
@@ -261,3 +261,36 @@ def test_remaining_edit_subcommands(capsys, gt):
     code, out, _ = run(capsys, "review", gt, "--strict")
     assert code == 1 and "identical-boxes" in out and "targets 1 and 2" in out
     assert run(capsys, "review", gt)[0] == 0
+
+
+def test_init_from_tracker(capsys, tmp_path, seq_dir, monkeypatch):
+    """``--from-tracker`` runs a tracker of hmtt.pipeline.TRACKERS (here a stand-in module
+    following its contract) and marks the result as tracker-made records to review."""
+    import sys
+    import types
+
+    from hmtt.annotations import Annotation, TargetRecord
+
+    class Out:
+        def __init__(self, seq):
+            self.result = Annotation(seq.info(), records=tuple(
+                TargetRecord(f, 7, box=Box(3 * f, 20, 16, 40), source=Source.MANUAL)
+                for f in range(seq.n_frames)))
+
+    fake = types.ModuleType("hmtt.pipeline")
+    fake.TRACKERS = {"fake": object()}
+    fake.get_tracker = lambda name: (lambda seq, quiet: Out(seq))
+    import hmtt
+
+    monkeypatch.setitem(sys.modules, "hmtt.pipeline", fake)
+    monkeypatch.setattr(hmtt, "pipeline", fake, raising=False)
+    out = tmp_path / "trk.xml"
+    code, _, err = run(capsys, "init", seq_dir, "--out", out, "--from-tracker", "fake")
+    assert code == 0, err
+    ann = load_annotation(out)
+    assert len(ann.track(7)) == 12 and {r.source for r in ann.records} == {Source.TRACKER}
+    code, text, _ = run(capsys, "review", out, "--json")
+    assert [(i["check"], i["frame"], i["end_frame"]) for i in json.loads(text)["issues"]] == [
+        ("unreviewed", 0, 11)]
+    code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "x.xml", "--from-tracker", "hmtt")
+    assert code == 1 and "available trackers: fake" in err
