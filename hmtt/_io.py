@@ -29,6 +29,8 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb", *,
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
+        # mkstemp makes the file private (0600); a written file gets the usual 0666 & ~umask
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, mode, encoding=encoding if mode == "w" else None,
                        newline="" if mode == "w" else None) as fh:
             yield fh
@@ -45,6 +47,12 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb", *,
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:

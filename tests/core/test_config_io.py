@@ -65,3 +65,13 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["f.txt"]
     import hashlib
     assert sha256_file(p) == hashlib.sha256(b"old").hexdigest()
+
+
+def test_atomic_write_respects_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        p = tmp_path / "g.txt"
+        atomic_write_text(p, "x")
+        assert (p.stat().st_mode & 0o777) == 0o644
+    finally:
+        os.umask(old)
