@@ -14,6 +14,7 @@ journal, ``log`` shows it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -383,6 +384,18 @@ Files OUT/{full,visible}/{t|g}ID/FRAME.png (t a person, g a group; 8-bit, image 
 else its ellipse, else its box."""
 
 
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        w = h = 0
+    if w <= 0 or h <= 0:
+        from hmtt.errors import AnnotationError
+
+        raise AnnotationError(f"--size must be WxH with positive numbers. Got {text!r}.")
+    return w, h
+
+
 def _cmd_masks(args) -> int:
     from hmtt.annotate.masks import export_masks
     from hmtt.annotate.script import _ids, parse_frames
@@ -391,12 +404,7 @@ def _cmd_masks(args) -> int:
     ann = load_annotation(args.gt_file, args.format)
     width = height = None
     if args.size:
-        try:
-            width, height = (int(v) for v in args.size.lower().split("x"))
-        except ValueError:
-            from hmtt.errors import AnnotationError
-
-            raise AnnotationError(f"--size must be WxH. Got {args.size!r}.") from None
+        width, height = _size(args.size)
     index = export_masks(ann, args.out, width=width, height=height,
                          base_dir=Path(args.gt_file).resolve().parent,
                          frames=parse_frames(args.frames) if args.frames else None,
@@ -426,6 +434,9 @@ def _cmd_review(args) -> int:
     from hmtt.datasets.formats import load_annotation
 
     ann = load_annotation(args.gt_file, args.format)
+    if args.size:
+        w, h = _size(args.size)
+        ann = ann.replace(sequence=dataclasses.replace(ann.sequence, width=w, height=h))
     try:
         cfg = ReviewConfig(jump_factor=args.jump_factor, identical_iou=args.identical_iou,
                            report_unreviewed=not args.no_unreviewed)
@@ -532,6 +543,9 @@ def register(subparsers) -> None:
                    help="IoU above which two ids' boxes count as identical (default 0.95)")
     p.add_argument("--no-unreviewed", action="store_true",
                    help="do not list tracker-made records still to review")
+    p.add_argument("--size", default=None, metavar="WxH",
+                   help="image size for the outside-image checks when the file has none "
+                        "(CAVIAR, MOT)")
     p.add_argument("--strict", action="store_true", help="exit 1 when errors are found")
     p.add_argument("--format", default=None, metavar="FORMAT", help="the file's format")
     add_common(p)

@@ -16,7 +16,6 @@ from hmtt.annotate.journal import Journal, undo_stacks
 from hmtt.annotate.store import AnnotationStore, FileLock, journal_path, lock_path
 from hmtt.datasets.formats import load_annotation
 from hmtt.errors import AnnotationError, LockedError
-from hmtt.geometry import Box
 
 
 def test_json_codec_and_diff_roundtrip(small):

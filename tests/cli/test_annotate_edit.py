@@ -261,6 +261,11 @@ def test_remaining_edit_subcommands(capsys, gt):
     code, out, _ = run(capsys, "review", gt, "--strict")
     assert code == 1 and "identical-boxes" in out and "targets 1 and 2" in out
     assert run(capsys, "review", gt)[0] == 0
+    # a smaller image size puts target 2's box of frame 0 outside it
+    code, out, _ = run(capsys, "review", gt, "--size", "50x50", "--json")
+    assert ("outside-image", 0, [2]) in [(i["check"], i["frame"], i["targets"])
+                                          for i in json.loads(out)["issues"]]
+    assert run(capsys, "review", gt, "--size", "0x5")[0] == 1
 
 
 def test_init_from_tracker(capsys, tmp_path, seq_dir, monkeypatch):
