@@ -32,7 +32,7 @@ from hmtt.errors import ConfigError, SequenceError
 from hmtt.geometry import Ellipse
 
 __all__ = ["PipelineConfig", "TrackingOutput", "TrackerEntry", "TRACKERS", "get_tracker",
-           "tracker_names", "run_hmtt", "run_llt", "resolve_regions", "with_low_level",
+           "tracker_names", "run_hmtt", "run_llt", "run_pf", "run_baseline", "resolve_regions", "with_low_level",
            "LLT_ID_OFFSET"]
 
 LLT_ID_OFFSET = 1_000_000  # low-level tracks share the single-target namespace above this id
@@ -151,6 +151,10 @@ register_tracker("hmtt", "hmtt.pipeline:run_hmtt",
                  "the hierarchical tracker: detection, LLT, HLT with appearance and events (Ch. 5)")
 register_tracker("llt", "hmtt.pipeline:run_llt",
                  "detection level + low-level Kalman trackers only (§5.3-5.4)")
+register_tracker("pf", "hmtt.pipeline:run_pf",
+                 "the particle filter of Chapter 4, initialised from the first frame's ground truth")
+register_tracker("baseline", "hmtt.pipeline:run_baseline",
+                 "OpenCV MOG2 background subtraction + SORT-style Kalman/Hungarian tracker")
 
 
 def get_tracker(name: str) -> TrackerEntry:
@@ -327,3 +331,49 @@ def run_llt(sequence: Sequence, *, config: Any = None, regions: Any = None, quie
     return TrackingOutput(result, None, blobs if keep_layers else None,
                           class_maps if keep_layers else None, names,
                           {"tracker": "llt", **config_to_dict(mcfg)}, summary)
+
+
+def _timed_annotation_tracker(name: str, run, sequence: Sequence, cfg, **kwargs) -> TrackingOutput:
+    t0 = time.perf_counter()
+    result = run(sequence, cfg, **kwargs)
+    seconds = time.perf_counter() - t0
+    n = len(sequence)
+    summary = {"tracker": name, "frames": n, "seconds": round(seconds, 3),
+               "fps": round(n / seconds, 2) if seconds > 0 else None,
+               "tracks": len(result.target_ids(Kind.SINGLE))}
+    return TrackingOutput(result, parameters={"tracker": name, **config_to_dict(cfg)},
+                          summary=summary)
+
+
+def _config_of(cls, config: Any):
+    if config is None:
+        return cls()
+    if isinstance(config, cls):
+        return config
+    if isinstance(config, (str, Path)):
+        return load_config(cls, config)
+    raise ConfigError(f"config must be a {cls.__name__} or a TOML path. Got {type(config).__name__}.")
+
+
+def run_pf(sequence: Sequence, *, config: Any = None, regions: Any = None, quiet: bool = False,
+           keep_layers: bool = False) -> TrackingOutput:
+    """The particle filter (Chapter 4), initialised from the sequence's ground truth at its
+    first annotated frame (the thesis's protocol, §6.2). Scene regions do not apply."""
+    from hmtt.pf.config import PFConfig
+    from hmtt.pf.filter import run_tracker
+
+    if sequence.ground_truth() is None:
+        raise ConfigError(f"{sequence.name}: the pf tracker is initialised from the first "
+                          "frame's ground truth, and this sequence has none")
+    return _timed_annotation_tracker("pf", run_tracker, sequence, _config_of(PFConfig, config),
+                                     quiet=quiet)
+
+
+def run_baseline(sequence: Sequence, *, config: Any = None, regions: Any = None,
+                 quiet: bool = False, keep_layers: bool = False) -> TrackingOutput:
+    """MOG2 + SORT-style baseline; it initialises itself from its detections."""
+    from hmtt.baseline.config import BaselineConfig
+    from hmtt.baseline.tracker import run_tracker
+
+    return _timed_annotation_tracker("baseline", run_tracker, sequence,
+                                     _config_of(BaselineConfig, config), quiet=quiet)
