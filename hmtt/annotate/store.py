@@ -181,6 +181,24 @@ class FileLock:
         self.release()
 
 
+def _default_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def _write(path: Path, data: bytes) -> None:
+    """Atomic write that keeps the file's permission bits (the temporary file of
+    :mod:`hmtt._io` is created 0600); a new file gets the umask's default."""
+    try:
+        mode = os.stat(path).st_mode & 0o7777
+    except FileNotFoundError:
+        mode = _default_mode()
+    atomic_write_bytes(path, data)
+    with contextlib.suppress(OSError):
+        os.chmod(path, mode)
+
+
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
@@ -249,7 +267,7 @@ class AnnotationStore:
             digest = hashlib.sha256(data).hexdigest()
             store.journal.rewrite([{"v": JOURNAL_VERSION, "n": 1, "op": "init",
                                     "command": command, "t": _now(), "after": digest}])
-            atomic_write_bytes(p, data)
+            _write(p, data)
             store._ann, store._digest, store.last_losses = canonical, digest, losses
         except BaseException:
             store.lock.release()
@@ -375,7 +393,7 @@ class AnnotationStore:
             raise AnnotationError(f"{self.journal.path}: cannot write the journal "
                                   f"({exc.strerror or exc}); nothing was changed.") from None
         try:
-            atomic_write_bytes(self.path, data)  # (3) ... then the file is replaced
+            _write(self.path, data)  # (3) ... then the file is replaced
         except OSError as exc:
             try:
                 self.journal.drop_last(n)

@@ -142,7 +142,7 @@ def test_a_failed_save_leaves_file_and_journal_as_they_were(small, tmp_path, mon
         before = gt.read_bytes()
         entries = st.entries()
 
-        def full_disk(path, data):
+        def full_disk(path, data):  # noqa: ARG001
             raise OSError(28, "No space left on device")
 
         monkeypatch.setattr(store_mod, "atomic_write_bytes", full_disk)
@@ -184,3 +184,11 @@ def test_only_one_of_several_processes_gets_the_lock(small, tmp_path):
             p.stdout.close()
     assert sorted(outs) == ["got", "locked", "locked", "locked"]
     assert not lock_path(gt).exists()
+
+
+def test_edits_keep_the_file_permissions(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        os.chmod(gt, 0o640)
+        st.commit(edits.relabel(st.annotation, 1, "x"), "relabel 1 x")
+    assert os.stat(gt).st_mode & 0o777 == 0o640
