@@ -316,11 +316,15 @@ class BackgroundModel:
         self.inv_std = np.ascontiguousarray(inv.transpose(2, 0, 1), np.float32)
         self.mean_over_std = np.ascontiguousarray(m.transpose(2, 0, 1), np.float32)
         self.mean_planes = np.ascontiguousarray(self.mean.transpose(2, 0, 1), np.float32)
+        self.chroma_norm2 = den.astype(np.float32)  # D = ‖μ/σ‖²
+        self.mean_over_std_scaled = np.ascontiguousarray(
+            (m / den[..., None]).transpose(2, 0, 1), np.float32)  # m / D: α = Σ_c u_c m_c / D
         th = self.thresholds
         inf = np.float32(np.inf)
         if th is None:
             self.beta2_max = self.alpha_low = self.alpha_high = None
             self.alpha_dark = self.alpha_light = self.intensity_tau = None
+            self.alpha_shadow_min = None
             return
         a = self.a
         # β̂ > τ_β  ⇔  β² > (τ_β b)²;  α̂ < τ  ⇔  α < 1 + τ a   (eqs. 5.9–5.10, precomputed)
@@ -329,6 +333,7 @@ class BackgroundModel:
         self.alpha_high = np.where(bcm, 1.0 + th.alpha_high * a, inf).astype(np.float32)
         self.alpha_dark = np.where(bcm, 1.0 + th.dark * a, -inf).astype(np.float32)
         self.alpha_light = np.where(bcm, 1.0 + th.light * a, inf).astype(np.float32)
+        self.alpha_shadow_min = np.where(bcm, cfg.shadow_min_brightness, -inf).astype(np.float32)
         tau_i = np.maximum(cfg.kappa_intensity * self.intensity_std, cfg.intensity_epsilon)  # eq. 5.12
         self.intensity_tau = np.where(bim, tau_i, inf).astype(np.float32)
 
@@ -436,22 +441,27 @@ _PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 def _bcm_distortion_scales(cov: np.ndarray, mean: np.ndarray, std: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray]:
     """RMS brightness and chromaticity distortions (eqs. 5.7–5.8) of samples with
-    covariance ``cov`` (..., 3, 3) about the model ``mean``, ``std`` (..., 3), in closed form.
+    covariance ``cov`` (K, 3, 3) about the model ``mean``, ``std`` (K, 3), in closed form.
 
-    With ``α = wᵀI`` (``w = (μ/σ²)/Σ(μ/σ)²``, so ``wᵀμ = 1``) and ``β² = ‖B I‖²``
-    (``B = diag(1/σ) − (μ/σ) wᵀ``, so ``Bμ = 0``): ``E[(α − 1)²] = wᵀ Σ w`` and
-    ``E[β²] = tr(B Σ Bᵀ)``.
+    With ``α = wᵀI`` (``w = (μ/σ²)/D``, ``D = ‖μ/σ‖²``, so ``wᵀμ = 1``) and
+    ``β² = ‖B I‖²`` (``B = diag(1/σ) − m wᵀ``, ``m = μ/σ``, so ``Bμ = 0``):
+    ``E[(α − 1)²] = wᵀ Σ w`` and ``E[β²] = tr(B Σ Bᵀ)
+    = Σ_i Σ_ii/σ_i² − 2 Σ_i (m_i/σ_i)(Σ w)_i + (wᵀ Σ w) D``.
     """
+    out_shape = np.shape(mean)[:-1]
+    cov = np.asarray(cov, float).reshape(-1, 3, 3)
+    mean = np.asarray(mean, float).reshape(-1, 3)
+    std = np.asarray(std, float).reshape(-1, 3)
     m = mean / std
-    den = np.sum(m * m, axis=-1, keepdims=True)
-    w = (mean / (std * std)) / np.where(den > 0, den, 1.0)
-    a2 = np.einsum("...i,...ij,...j->...", w, cov, w)
-    bm = np.zeros(cov.shape, cov.dtype)
-    idx = np.arange(3)
-    bm[..., idx, idx] = 1.0 / std
-    bm -= m[..., :, None] * w[..., None, :]
-    b2 = np.einsum("...ij,...jk,...ik->...", bm, cov, bm)
-    return np.sqrt(np.maximum(a2, 0.0)), np.sqrt(np.maximum(b2, 0.0))
+    den = np.sum(m * m, axis=-1)
+    den_safe = np.where(den > 0, den, 1.0)
+    w = (mean / (std * std)) / den_safe[:, None]
+    sw = np.einsum("kij,kj->ki", cov, w)  # Σ w, (K, 3)
+    a2 = np.sum(w * sw, axis=-1)
+    diag = np.diagonal(cov, axis1=1, axis2=2)
+    b2 = np.sum(diag / (std * std), axis=-1) - 2.0 * np.sum(m / std * sw, axis=-1) + a2 * den
+    return (np.sqrt(np.maximum(a2, 0.0)).reshape(out_shape),
+            np.sqrt(np.maximum(b2, 0.0)).reshape(out_shape))
 
 
 class BackgroundUpdater:
@@ -475,7 +485,8 @@ class BackgroundUpdater:
         self.model = model
         self.cfg = model.cfg
         h, w = model.shape
-        self._n = 0
+        self._n = 0  # BgC / BIM samples taken (every frame)
+        self._n_sh = 0  # S/H samples taken (every update_stride-th frame)
         # [0]: BgC samples, [1]: S/H samples
         self._cnt = np.zeros((2, h, w), np.float32)
         self._sd = np.zeros((2, 3, h, w), np.float32)  # Σ d, d = I − μ (old model)
@@ -485,6 +496,10 @@ class BackgroundUpdater:
         self._isd2 = np.zeros((h, w), np.float32)
         self._none_idx = np.flatnonzero(model.none_mask.ravel())
         self._none_samples: list[np.ndarray] = []
+        self._d = np.empty((3, h, w), np.float32)
+        self._dev = np.empty((3, h, w), np.float32)
+        self._tmp = np.empty((h, w), np.float32)
+        self._frames = 0  # frames seen in this window
 
     def accumulate(self, planes: np.ndarray, intensity: np.ndarray, bgc: np.ndarray,
                    sh: np.ndarray, bgi: np.ndarray, image: np.ndarray) -> BackgroundModel | None:
@@ -500,27 +515,38 @@ class BackgroundUpdater:
         image : (H, W, 3) uint8, the frame (for unmodelled pixels)
         """
         m = self.model
-        dev = planes - m.mean_planes
-        for s, mask in enumerate((bgc, sh)):
-            wc = mask.astype(np.float32)
-            d = dev * wc  # masked deviations (0 where not absorbed)
-            self._sd[s] += d
-            for k, (i, j) in enumerate(_PAIRS):
-                self._sdd[s, k] += d[i] * d[j]
-            self._cnt[s] += wc
-        wi = bgi.astype(np.float32)
-        di = (intensity - m.intensity_mean) * wi
-        self._isd += di
-        self._isd2 += di * di
-        self._icnt += wi
-        if self._none_idx.size:
-            self._none_samples.append(image.reshape(-1, 3)[self._none_idx].copy())
-        self._n += 1
-        if self._n < self.cfg.update_window:
+        self._frames += 1
+        self._add(planes, intensity, bgc, sh, bgi, image,
+                  with_sh=(self._frames - 1) % self.cfg.update_stride == 0)
+        if self._frames < self.cfg.update_window:
             return None
         new = self._estimate()
         self.__init__(new)
         return new
+
+    def _add(self, planes: np.ndarray, intensity: np.ndarray, bgc: np.ndarray, sh: np.ndarray,
+             bgi: np.ndarray, image: np.ndarray, with_sh: bool) -> None:
+        m = self.model
+        dev, d, tmp = self._dev, self._d, self._tmp
+        np.subtract(planes, m.mean_planes, out=dev)
+        # the S/H statistics only serve slow global illumination changes: sampled sparsely
+        for s, mask in enumerate((bgc, sh) if with_sh else (bgc,)):
+            np.multiply(dev, mask[None], out=d)  # masked deviations (0 where not absorbed)
+            self._sd[s] += d
+            for k, (i, j) in enumerate(_PAIRS):
+                np.multiply(d[i], d[j], out=tmp)
+                self._sdd[s, k] += tmp
+            self._cnt[s] += mask
+        np.subtract(intensity, m.intensity_mean, out=tmp)
+        tmp *= bgi
+        self._isd += tmp
+        tmp *= tmp
+        self._isd2 += tmp
+        self._icnt += bgi
+        if self._none_idx.size:
+            self._none_samples.append(image.reshape(-1, 3)[self._none_idx].copy())
+        self._n += 1
+        self._n_sh += int(with_sh)
 
     def _estimate(self) -> BackgroundModel:
         m, cfg = self.model, self.cfg
@@ -530,7 +556,7 @@ class BackgroundUpdater:
         a = m.a.copy()
         b = m.b.copy()
         upd_bg = m.bcm_mask & (self._cnt[0] >= need)
-        upd_sh = m.bcm_mask & ~upd_bg & (self._cnt[1] >= need)
+        upd_sh = m.bcm_mask & ~upd_bg & (self._cnt[1] >= cfg.update_min_fraction * self._n_sh)
         for s, upd in enumerate((upd_bg, upd_sh)):
             if not upd.any():
                 continue

@@ -42,11 +42,14 @@ class DetectionConfig:
     kappa_intensity: float = 3.0  # κ^I of eq. 5.12: τ^I_a = max(κ^I σ^I_a, ε) (default)
     intensity_epsilon: float = 10.0  # ε of eq. 5.12, grey levels (default)
 
+    shadow_min_brightness: float = 0.3  # α below which a darker pixel is foreground, not shadow (Horprasert et al. 1999's τ_αlo; 0 = eq. 5.13 as printed; default)
+
     # --- unmodelled pixels, Algorithm 4 footnote
     frame_diff_threshold: float = 20.0  # |I_t − I_{t−1}| (intensity) above which an unmodelled pixel moves (default)
 
     # --- background updating, §5.3.4
     update_window: int = 50  # frames of segmentation results per model update; 0 disables updating (default)
+    update_stride: int = 4  # shadow/highlight samples of the window every this many frames (they serve slow global changes; default)
     update_min_fraction: float = 0.8  # share of the window a pixel must be background to be re-estimated (default)
 
     # --- blobs, §5.3.3
@@ -76,9 +79,12 @@ class DetectionConfig:
             _check(getattr(self, name) > 0, f"{name} must be > 0. Got {getattr(self, name)}.")
         _check(self.intensity_epsilon >= 0,
                f"intensity_epsilon must be >= 0. Got {self.intensity_epsilon}.")
+        _check(0.0 <= self.shadow_min_brightness < 1.0,
+               f"shadow_min_brightness must be in [0, 1). Got {self.shadow_min_brightness}.")
         _check(self.frame_diff_threshold > 0,
                f"frame_diff_threshold must be > 0. Got {self.frame_diff_threshold}.")
         _check(self.update_window >= 0, f"update_window must be >= 0. Got {self.update_window}.")
+        _check(self.update_stride >= 1, f"update_stride must be >= 1. Got {self.update_stride}.")
         _check(0.0 < self.update_min_fraction <= 1.0,
                f"update_min_fraction must be in (0, 1]. Got {self.update_min_fraction}.")
         for name in ("majority_size", "closing_size", "opening_size"):

@@ -25,7 +25,7 @@ from hmtt.detection.blobs import Blob, clean_mask, extract_blobs
 from hmtt.detection.classes import PixelClass
 from hmtt.detection.config import DetectionConfig
 from hmtt.detection.regions import RegionMasks, SceneRegions
-from hmtt.detection.segmentation import _segment
+from hmtt.detection.segmentation import Workspace, _segment
 from hmtt.errors import SequenceError
 from hmtt.frame import Frame
 
@@ -47,6 +47,8 @@ class DetectionResult:
         False while the model is still being trained (everything else empty then).
     class_map : (H, W) uint8 ndarray of PixelClass, or None while training
     foreground : (H, W) bool ndarray (fused foreground, ignored areas cleared), or None
+    blob_mask : (H, W) bool ndarray, the foreground after the majority, closing and opening
+        filters (the pixels grouped into blobs before the minimum-area filter), or None
     blobs : tuple of Blob, every blob after filtering
     observations : tuple of Blob, the blobs accepted by the scene regions
     model_updated : bool, the background model was re-estimated after this frame
@@ -56,6 +58,7 @@ class DetectionResult:
     ready: bool
     class_map: np.ndarray | None
     foreground: np.ndarray | None
+    blob_mask: np.ndarray | None
     blobs: tuple[Blob, ...]
     observations: tuple[Blob, ...]
     model_updated: bool = False
@@ -91,6 +94,7 @@ class Detector:
         self._updater: BackgroundUpdater | None = None
         self._buffer: list[np.ndarray] = []
         self._prev_intensity: np.ndarray | None = None
+        self._workspace: Workspace | None = None
         self._count = 0
 
     @property
@@ -147,12 +151,14 @@ class Detector:
             if len(self._buffer) == self.frames_needed:
                 self.fit(self._buffer)
                 self._buffer = []
-            return DetectionResult(idx, False, None, None, (), ())
+            return DetectionResult(idx, False, None, None, None, (), ())
         model = self.model
         cfg = self.config
         img = check_image(img, model.shape, what=f"frame {idx}")
+        if self._workspace is None:
+            self._workspace = Workspace(model.shape)
         seg, internals = _segment(img, model, self._prev_intensity, cfg.frame_diff_threshold,
-                                  cfg.shadows_are_foreground)
+                                  cfg.shadows_are_foreground, self._workspace)
         self._prev_intensity = internals.intensity
         updated = False
         if self._updater is not None:
@@ -168,6 +174,7 @@ class Detector:
         fg.setflags(write=False)
         cleaned = clean_mask(fg, majority_size=cfg.majority_size, closing_size=cfg.closing_size,
                              opening_size=cfg.opening_size, ignore=masks.ignore)
+        cleaned.setflags(write=False)
         blobs = tuple(extract_blobs(cleaned, cfg.min_blob_area))
         obs = tuple(b for b in blobs if masks.accepts(b))
-        return DetectionResult(idx, True, seg.class_map, fg, blobs, obs, updated)
+        return DetectionResult(idx, True, seg.class_map, fg, cleaned, blobs, obs, updated)

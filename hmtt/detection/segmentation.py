@@ -4,7 +4,9 @@ Every pixel gets one :class:`PixelClass`:
 
 * BCM pixel whose current value is inside the sensor range ``[τ_m, τ_M]`` (all channels):
   foreground ``FGC`` if ``β̂ > τ_β``, else shadow ``S`` if ``α̂ < τ_α1``, else highlight
-  ``H`` if ``α̂ > τ_α2``, else background ``BGC``;
+  ``H`` if ``α̂ > τ_α2``, else background ``BGC``; a pixel darker than
+  ``α < shadow_min_brightness`` is ``FGC`` rather than ``S`` (Horprasert et al. 1999's
+  lower brightness bound, which eq. 5.13 omits; 0 turns it off);
 * BCM pixel beyond the range (a channel above ``τ_M``: light; else a channel below
   ``τ_m``: dark): dark foreground ``DF`` if dark and ``α̂ < τ_D``, light foreground
   ``LF`` if light and ``α̂ > τ_L``, else background ``BB``;
@@ -29,7 +31,7 @@ from hmtt.detection.classes import PixelClass
 from hmtt.errors import SequenceError
 
 __all__ = ["PixelClass", "FOREGROUND_CLASSES", "CLASS_COLOURS", "Segmentation", "segment",
-           "colourise"]
+           "colourise", "Workspace"]
 
 
 FOREGROUND_CLASSES = (PixelClass.FGC, PixelClass.DF, PixelClass.LF, PixelClass.FGI,
@@ -123,50 +125,115 @@ def _intensity_of(image: np.ndarray, model: BackgroundModel) -> np.ndarray:
     return img.astype(np.float32).sum(axis=2) / np.float32(3.0)
 
 
+class Workspace:
+    """Preallocated per-frame buffers of one image size (allocation dominates the cost of
+    whole-image numpy operations at these sizes). The segmentation writes into them, so
+    the internals of a frame are valid until the next call with the same workspace;
+    the intensity plane is double-buffered so the previous frame's survives one call."""
+
+    def __init__(self, shape: tuple[int, int]) -> None:
+        h, w = shape
+        self.shape = (h, w)
+        f = np.float32
+        self.planes = np.empty((3, h, w), f)
+        self.u = np.empty((3, h, w), f)
+        self.alpha = np.empty((h, w), f)
+        self.beta2 = np.empty((h, w), f)
+        self.tmp = np.empty((h, w), f)
+        self.tmp2 = np.empty((h, w), f)
+        self._intensity = [np.empty((h, w), f), np.empty((h, w), f)]
+        self._flip = 0
+        self.b1 = np.empty((h, w), bool)
+        self.b2 = np.empty((h, w), bool)
+        self.light = np.empty((h, w), bool)
+        self.dark = np.empty((h, w), bool)
+        self.inside = np.empty((h, w), bool)
+
+    def next_intensity(self) -> np.ndarray:
+        self._flip ^= 1
+        return self._intensity[self._flip]
+
+
 def _segment(image: np.ndarray, model: BackgroundModel, previous_intensity: np.ndarray | None,
-             diff_threshold: float, shadows_are_foreground: bool = False
-             ) -> tuple[Segmentation, _Internals]:
+             diff_threshold: float, shadows_are_foreground: bool = False,
+             ws: Workspace | None = None) -> tuple[Segmentation, _Internals]:
     if model.thresholds is None:
         raise SequenceError("background model has no thresholds yet: run "
                             "estimate_thresholds (§5.3.1.1) before segmenting")
     img = check_image(image, model.shape)
-    h, w = model.shape
+    if ws is None or ws.shape != model.shape:
+        ws = Workspace(model.shape)
     cfg = model.cfg
-    planes = np.empty((3, h, w), np.float32)
-    for c in range(3):  # three channel planes, not a loop over pixels
-        np.copyto(planes[c], img[..., c], casting="unsafe")
-    wts = model.alpha_weights
-    alpha = planes[0] * wts[0]  # α = Σ_c w_c I_c   (eq. 5.5, weights precomputed)
-    alpha += planes[1] * wts[1]
-    alpha += planes[2] * wts[2]
-    dev = planes * model.inv_std  # (I_c − α μ_c)/σ_c   (eq. 5.6)
-    dev -= alpha[None] * model.mean_over_std
-    dev *= dev
-    beta2 = dev[0] + dev[1]
-    beta2 += dev[2]
-    intensity = planes[0] + planes[1]
+    planes, u, alpha, beta2, tmp = ws.planes, ws.u, ws.alpha, ws.beta2, ws.tmp
+    np.copyto(planes, img.transpose(2, 0, 1), casting="unsafe")  # (3, H, W) float32
+    # u_c = I_c / σ_c;  α = Σ_c u_c m_c / D with m = μ/σ, D = ‖m‖²   (eq. 5.5)
+    np.multiply(planes, model.inv_std, out=u)
+    mw = model.mean_over_std_scaled
+    np.multiply(u[0], mw[0], out=alpha)
+    np.multiply(u[1], mw[1], out=tmp)
+    alpha += tmp
+    np.multiply(u[2], mw[2], out=tmp)
+    alpha += tmp
+    # β² = ‖u − α m‖² = ‖u‖² − α² D  (Pythagoras: α m is u's projection on m)   (eq. 5.6)
+    np.multiply(u[0], u[0], out=beta2)
+    np.multiply(u[1], u[1], out=tmp)
+    beta2 += tmp
+    np.multiply(u[2], u[2], out=tmp)
+    beta2 += tmp
+    np.multiply(alpha, alpha, out=tmp)
+    tmp *= model.chroma_norm2
+    beta2 -= tmp
+    intensity = ws.next_intensity()
+    np.add(planes[0], planes[1], out=intensity)
     intensity += planes[2]
     intensity *= np.float32(1.0 / 3.0)
 
-    mn = np.minimum(np.minimum(img[..., 0], img[..., 1]), img[..., 2])
-    mx = np.maximum(np.maximum(img[..., 0], img[..., 1]), img[..., 2])
-    light = mx > cfg.sensor_high
-    dark = (mn < cfg.sensor_low) & ~light
-    inside = ~(light | dark)
+    light, dark, inside, b1, b2 = ws.light, ws.dark, ws.inside, ws.b1, ws.b2
+    np.maximum(planes[0], planes[1], out=tmp)
+    np.maximum(tmp, planes[2], out=tmp)
+    np.greater(tmp, cfg.sensor_high, out=light)
+    np.minimum(planes[0], planes[1], out=tmp)
+    np.minimum(tmp, planes[2], out=tmp)
+    np.less(tmp, cfg.sensor_low, out=dark)
+    dark &= ~light
+    np.logical_or(light, dark, out=inside)
+    np.logical_not(inside, out=inside)
 
     cls = model.base_class.copy()
-    np.copyto(cls, np.uint8(PixelClass.BB), where=model.bcm_mask & ~inside)
-    np.copyto(cls, np.uint8(PixelClass.S), where=inside & (alpha < model.alpha_low))
-    np.copyto(cls, np.uint8(PixelClass.H), where=inside & (alpha > model.alpha_high))
-    np.copyto(cls, np.uint8(PixelClass.FGC), where=inside & (beta2 > model.beta2_max))
-    np.copyto(cls, np.uint8(PixelClass.DF), where=dark & (alpha < model.alpha_dark))
-    np.copyto(cls, np.uint8(PixelClass.LF), where=light & (alpha > model.alpha_light))
+    np.logical_and(model.bcm_mask, ~inside, out=b1)
+    np.copyto(cls, np.uint8(PixelClass.BB), where=b1)
+    # thresholds are ±inf outside the BCM, so these rules only fire on BCM pixels
+    np.less(alpha, model.alpha_low, out=b1)
+    b1 &= inside
+    np.copyto(cls, np.uint8(PixelClass.S), where=b1)
+    np.greater(alpha, model.alpha_high, out=b1)
+    b1 &= inside
+    np.copyto(cls, np.uint8(PixelClass.H), where=b1)
+    np.greater(beta2, model.beta2_max, out=b1)
+    if cfg.shadow_min_brightness > 0:
+        # Horprasert et al.'s lower bound: a cast shadow keeps some of the light; a pixel
+        # much darker than that is foreground of the same hue (dark clothes on grey).
+        np.less(alpha, model.alpha_shadow_min, out=b2)
+        b1 |= b2
+    b1 &= inside
+    np.copyto(cls, np.uint8(PixelClass.FGC), where=b1)
+    np.less(alpha, model.alpha_dark, out=b1)
+    b1 &= dark
+    np.copyto(cls, np.uint8(PixelClass.DF), where=b1)
+    np.greater(alpha, model.alpha_light, out=b1)
+    b1 &= light
+    np.copyto(cls, np.uint8(PixelClass.LF), where=b1)
     if model.has_bim:
-        np.copyto(cls, np.uint8(PixelClass.FGI),
-                  where=np.abs(intensity - model.intensity_mean) > model.intensity_tau)
+        np.subtract(intensity, model.intensity_mean, out=tmp)
+        np.abs(tmp, out=tmp)
+        np.greater(tmp, model.intensity_tau, out=b1)
+        np.copyto(cls, np.uint8(PixelClass.FGI), where=b1)
     if model.has_unmodelled and previous_intensity is not None:
-        moving = np.abs(intensity - previous_intensity) > diff_threshold
-        np.copyto(cls, np.uint8(PixelClass.UNMODELLED_MOVING), where=moving & model.none_mask)
+        np.subtract(intensity, previous_intensity, out=tmp)
+        np.abs(tmp, out=tmp)
+        np.greater(tmp, diff_threshold, out=b1)
+        b1 &= model.none_mask
+        np.copyto(cls, np.uint8(PixelClass.UNMODELLED_MOVING), where=b1)
     fg = (_FG_SHADOW_LUT if shadows_are_foreground else _FG_LUT)[cls]
     seg = Segmentation(_readonly(cls), _readonly(fg))
     return seg, _Internals(planes, alpha, beta2, intensity)

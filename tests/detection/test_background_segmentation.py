@@ -107,6 +107,7 @@ def _model():
     ((120, 120, 120), 0, PixelClass.H),  # α̂ = +10 > 5
     ((100, 130, 70), 0, PixelClass.FGC),  # α = 1, β̂ = sqrt(15² + 15²) = 21.2 > 4
     ((60, 90, 40), 0, PixelClass.FGC),  # darker and other chromaticity: foreground wins
+    ((25, 25, 25), 0, PixelClass.FGC),  # α = 0.25 < shadow_min_brightness 0.3: too dark for a shadow
     ((14, 14, 14), 4, PixelClass.BB),  # dark, α̂ = (0.7 − 1)/0.05 = −6 ≥ τ_D = −10
     ((2, 2, 2), 4, PixelClass.DF),  # dark, α̂ = −18 < −10
     ((241, 241, 241), 5, PixelClass.BB),  # light, α̂ = (241/230 − 1)/0.005 = 9.6 ≤ 10
@@ -123,6 +124,18 @@ def test_segmentation_rule_per_class(pixel, model_px, expected):
     assert PixelClass(seg.class_map[0, model_px]) == expected
     fg_classes = {PixelClass.FGC, PixelClass.DF, PixelClass.LF, PixelClass.FGI}
     assert bool(seg.foreground[0, model_px]) == (expected in fg_classes)
+
+
+def test_shadow_lower_bound_can_be_turned_off():
+    from dataclasses import replace
+
+    m = _model()
+    m0 = BackgroundModel(m.kind, m.mean, m.std, m.a, m.b, m.intensity_mean, m.intensity_std,
+                         replace(m.cfg, shadow_min_brightness=0.0), TH)
+    img = np.full((1, 9, 3), 100, np.uint8)
+    img[0, 0] = 25
+    assert segment(img, m0).class_map[0, 0] == PixelClass.S  # eq. 5.13 as printed
+    assert segment(img, m).class_map[0, 0] == PixelClass.FGC
 
 
 def test_unmodelled_pixels_use_frame_differencing():

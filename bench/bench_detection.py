@@ -1,0 +1,146 @@
+"""Speed of the detection level + low-level trackers (prints figures; not a test).
+
+Usage::
+
+    python bench/bench_detection.py [--frames 150] [--repeat 3]
+
+On one core (OpenCV and BLAS limited to one thread), for the CAVIAR
+EnterExitCrossingPaths1front frames at 384×288 and upscaled to 768×576, side by side:
+
+* decode only: ``cv2.imdecode`` of the frames' JPEG bytes (+ BGR→RGB);
+* MOG2 + CC: ``cv2.BackgroundSubtractorMOG2`` (shadow detection on) and
+  ``cv2.connectedComponentsWithStats`` of its foreground;
+* segmentation: our class map + fused foreground (eq. 5.13) alone;
+* detection: segmentation + background updating + blobs + regions (Detector.update);
+* detection + LLT: the above and the Kalman bank (LowLevelTracker.update).
+
+Frames are decoded once before timing (except for the decode row); the background model
+is trained before timing. Reported: frames per second (best of ``--repeat`` runs) and
+the ratio of our segmentation time to MOG2 + CC's.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from hmtt.detection.config import DetectionConfig  # noqa: E402
+from hmtt.detection.detector import Detector  # noqa: E402
+from hmtt.detection.segmentation import _segment  # noqa: E402
+from hmtt.lowlevel.tracker import LowLevelTracker  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CAVIAR = ROOT.parent / "shared" / "data" / "caviar_EnterExitCrossingPaths1front" / "frames"
+
+
+def _best(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _jpegs(size: tuple[int, int], n: int) -> list[bytes]:
+    files = sorted(CAVIAR.glob("*.jpg"))
+    if len(files) < n:
+        raise SystemExit(f"need {n} CAVIAR frames in {CAVIAR}, found {len(files)}")
+    out = []
+    for f in files[:n]:
+        if size == (384, 288):
+            out.append(f.read_bytes())
+        else:
+            img = cv2.imread(str(f), cv2.IMREAD_COLOR)
+            img = cv2.resize(img, size, interpolation=cv2.INTER_LINEAR)
+            ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 90])
+            out.append(buf.tobytes())
+    return out
+
+
+def _decode(data: bytes) -> np.ndarray:
+    return cv2.cvtColor(cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR),
+                        cv2.COLOR_BGR2RGB)
+
+
+def bench(size: tuple[int, int], n: int, repeat: int) -> dict:
+    jpegs = _jpegs(size, n)
+    frames = [_decode(j) for j in jpegs]
+    cfg = DetectionConfig()
+    det0 = Detector(cfg)
+    det0.fit(frames)  # trained once (needs 70 frames), outside the timings
+    model = det0.model
+
+    def decode():
+        for j in jpegs:
+            _decode(j)
+
+    def mog2():
+        sub = cv2.createBackgroundSubtractorMOG2(history=500, varThreshold=16, detectShadows=True)
+        for f in frames:
+            fg = sub.apply(f)
+            cv2.connectedComponentsWithStats((fg == 255).astype(np.uint8), connectivity=8)
+
+    def segmentation():
+        prev = None
+        for f in frames:
+            _, internals = _segment(f, model, prev, cfg.frame_diff_threshold)
+            prev = internals.intensity
+
+    def detection(with_llt: bool):
+        def run():
+            d = Detector(cfg)
+            d._set_model(model)  # same trained model, fresh updater state
+            llt = LowLevelTracker()
+            for f in frames:
+                r = d.update(f)
+                if with_llt:
+                    llt.update(r.observations)
+        return run
+
+    times = {"decode": _best(decode, repeat), "mog2_cc": _best(mog2, repeat),
+             "segmentation": _best(segmentation, repeat),
+             "detection": _best(detection(False), repeat),
+             "detection_llt": _best(detection(True), repeat)}
+    fps = {k: round(n / v, 1) for k, v in times.items()}
+    return {"size": f"{size[0]}x{size[1]}", "frames": n, "fps": fps,
+            "segmentation_time_over_mog2_cc": round(times["segmentation"] / times["mog2_cc"], 3),
+            "detection_llt_time_over_mog2_cc": round(times["detection_llt"] / times["mog2_cc"], 3),
+            "detection_llt_time_over_decode": round(times["detection_llt"] / times["decode"], 3)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--frames", type=int, default=150, help="frames per run (>= 70)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per measurement (best kept)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    a = ap.parse_args(argv)
+    if a.frames < 70:
+        ap.error("--frames must be >= 70 (training + threshold windows)")
+    cv2.setNumThreads(1)
+    rows = [bench((384, 288), a.frames, a.repeat), bench((768, 576), a.frames, a.repeat)]
+    if a.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    keys = ["decode", "mog2_cc", "segmentation", "detection", "detection_llt"]
+    print(f"{'size':>9} " + " ".join(f"{k:>14}" for k in keys) + "   seg/MOG2  det+LLT/MOG2")
+    for r in rows:
+        print(f"{r['size']:>9} " + " ".join(f"{r['fps'][k]:>10.1f} fps" for k in keys)
+              + f"   {r['segmentation_time_over_mog2_cc']:>8.2f}  "
+              f"{r['detection_llt_time_over_mog2_cc']:>12.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
