@@ -57,9 +57,14 @@ CONDITIONS: dict[str, tuple[str, dict]] = {
 
 
 def _default_base() -> PFConfig:
-    # three bands along the major axis: with a single histogram both targets are captured
-    # by their own-colour background strips in every run and condition of hmtt's scene
-    return PFConfig(histogram_parts=3)
+    """The filter the experiment starts from (chosen on seeds 0 and 1 of ``pf-crossing``).
+
+    Three histogram bands along the major axis: with one histogram (the thesis) both
+    targets are captured by their own-colour background strips within 30–100 frames in
+    every run and condition of hmtt's scene. Smaller position and size noise and a slower
+    appearance update keep the big near target on its body.
+    """
+    return PFConfig(histogram_parts=3, sigma_position=2.0, sigma_size=0.5, alpha_appearance=0.02)
 
 
 @dataclass(frozen=True)
