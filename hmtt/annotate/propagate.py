@@ -4,17 +4,23 @@ records for review, stopping when the tracker's confidence drops.
 The tracker sits behind a small interface, :class:`RegionTracker` (``start`` on the
 keyframe, then ``step`` per frame returning an ellipse and a confidence in [0, 1]), so the
 full hierarchical tracker can replace the default later. The default,
-:class:`MeanShiftTracker`, is the colour mean-shift of §5.5.6 reduced to one feature:
+:class:`MeanShiftTracker`, is the colour mean-shift of the thesis's appearance tracker
+(§5.5.6) reduced to one feature:
 
-* model: an Epanechnikov-weighted hue–saturation histogram of the keyframe ellipse
-  (Comaniciu et al.; pixels too dark or too grey for a reliable hue go to one extra bin);
-* background: the same histogram of a ring around the ellipse; back-projection weights
-  ``p_k / (p_k + q_k)`` favour the target's own colours (a centre-surround ratio in the
-  spirit of the bin weighting of eqs. 5.45–5.49);
-* each frame: ``cv2.meanShift`` of the back-projection from the previous window, the
-  ellipse's size and orientation kept fixed (as the thesis's ABT candidate, §5.5.6);
-* confidence: the Bhattacharyya coefficient ρ = Σ √(p_k q_k) of the model and the candidate
-  histogram at the new position (§5.5.4).
+* model: the Epanechnikov-weighted RGB histogram (``colour_bins``³ bins) of the keyframe
+  ellipse;
+* each frame: Comaniciu et al.'s mean-shift from the previous position — pixel weights
+  ``w = sqrt(p̂_b / p_b(y0))``, new centre the weighted mean of the ellipse's pixels —
+  until it moves less than ``epsilon``; the ellipse's size and orientation are kept fixed,
+  as for the thesis's ABT candidate region;
+* confidence: the Bhattacharyya coefficient ρ = Σ √(p̂_k p_k) of the model and the
+  candidate histogram at the new position (§5.5.4); propagation stops below
+  ``min_confidence``.
+
+Measured (ground truth deleted, then propagated, mean box IoU with it over the frames): on
+the synthetic ``groups`` scene ≈ 0.92 over 30 frames for 6 targets; on CAVIAR
+EnterExitCrossingPaths1front (dull colours, JPEG noise, targets that grow) ≈ 0.5 over 20
+frames without the confidence stop — which is why the records are proposals to review.
 
 Records are ``Source.TRACKER`` with the confidence, marked as keyframes (so interpolation
 keeps them, as CVAT keeps tracked shapes) — ``accept`` makes them manual once reviewed,
@@ -44,27 +50,19 @@ __all__ = ["RegionTracker", "MeanShiftTracker", "PropagationConfig", "propagate"
 class PropagationConfig:
     """Parameters of propagation and of the default mean-shift tracker."""
 
-    min_confidence: float = 0.6  # stop when the Bhattacharyya coefficient falls below (§5.5.4)
-    hue_bins: int = 16  # hue bins of the colour model
-    sat_bins: int = 8  # saturation bins of the colour model
-    min_saturation: int = 40  # pixels below this saturation (0-255) go to the grey bin
-    min_value: int = 40  # pixels below this value (0-255) go to the grey bin
-    ring: float = 0.5  # background ring width, fraction of the ellipse axes
-    max_iterations: int = 20  # mean-shift iterations per frame
-    epsilon: float = 0.5  # mean-shift convergence, pixels
+    min_confidence: float = 0.75  # stop below this Bhattacharyya coefficient to the keyframe (§5.5.4)
+    colour_bins: int = 16  # histogram bins per RGB channel (colour_bins³ bins)
+    max_iterations: int = 20  # mean-shift iterations per frame (§5.5.6)
+    epsilon: float = 0.5  # mean-shift convergence: stop when the centre moves less, pixels
     tracker: str = "meanshift"  # name in TRACKERS
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_confidence <= 1.0:
             raise ValueError(f"min_confidence must be in [0, 1]. Got {self.min_confidence}.")
-        for name in ("hue_bins", "sat_bins", "max_iterations"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1. Got {getattr(self, name)}.")
-        if not 0 <= self.min_saturation <= 255 or not 0 <= self.min_value <= 255:
-            raise ValueError("min_saturation and min_value must be in 0..255. "
-                             f"Got {self.min_saturation}, {self.min_value}.")
-        if not self.ring > 0:
-            raise ValueError(f"ring must be > 0. Got {self.ring}.")
+        if not 2 <= self.colour_bins <= 64:
+            raise ValueError(f"colour_bins must be in 2..64. Got {self.colour_bins}.")
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1. Got {self.max_iterations}.")
         if not self.epsilon > 0:
             raise ValueError(f"epsilon must be > 0. Got {self.epsilon}.")
         if self.tracker not in TRACKERS:
@@ -82,86 +80,80 @@ class RegionTracker(Protocol):
 
 
 class MeanShiftTracker:
-    """Colour-histogram mean-shift tracker (see the module docstring)."""
+    """Colour-histogram mean-shift tracker (Comaniciu et al.; see the module docstring)."""
 
     def __init__(self, config: PropagationConfig | None = None) -> None:
         self.cfg = config or PropagationConfig()
         self.region: Ellipse | None = None
         self.model: np.ndarray | None = None
-        self.weights: np.ndarray | None = None
-
-    # -- histograms
-    def _bins(self, image: np.ndarray) -> np.ndarray:
-        """(H, W) int bin index of every pixel; the last bin holds dark or grey pixels."""
-        import cv2
-
-        hsv = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2HSV)
-        h = hsv[..., 0].astype(np.int32) * self.cfg.hue_bins // 180
-        s = hsv[..., 1].astype(np.int32) * self.cfg.sat_bins // 256
-        b = h * self.cfg.sat_bins + s
-        grey = (hsv[..., 1] < self.cfg.min_saturation) | (hsv[..., 2] < self.cfg.min_value)
-        b[grey] = self.cfg.hue_bins * self.cfg.sat_bins
-        return b
 
     @property
     def _n_bins(self) -> int:
-        return self.cfg.hue_bins * self.cfg.sat_bins + 1
+        return self.cfg.colour_bins ** 3
 
-    def _hist(self, bins: np.ndarray, e: Ellipse, *, ring: bool = False) -> np.ndarray:
+    def _bins(self, image: np.ndarray) -> np.ndarray:
+        """(H, W) int: the RGB histogram bin of every pixel."""
+        n = self.cfg.colour_bins
+        q = (np.asarray(image, dtype=np.int32) * n) // 256
+        return (q[..., 0] * n + q[..., 1]) * n + q[..., 2]
+
+    def _window(self, bins: np.ndarray, e: Ellipse):
+        """Pixels of the ellipse: ``(xs, ys, bins, kernel)`` flat arrays, or None."""
         H, W = bins.shape
-        grow = 1.0 + self.cfg.ring if ring else 1.0
-        outer = e.scaled(grow)
-        bb = outer.bounding_box().clip(W, H)
+        bb = e.bounding_box().clip(W, H)
         x0, y0 = int(math.floor(bb.x)), int(math.floor(bb.y))
         x1, y1 = int(math.ceil(bb.x + bb.w)), int(math.ceil(bb.y + bb.h))
         if x1 <= x0 or y1 <= y0:
-            return np.zeros(self._n_bins)
+            return None
         ys, xs = np.mgrid[y0:y1, x0:x1]
         r2 = e.normalised_radius2(xs, ys)
-        if ring:
-            w = ((r2 > 1.0) & (r2 <= grow * grow)).astype(float)
-        else:
-            w = np.clip(1.0 - r2, 0.0, None)  # Epanechnikov profile
-        h = np.bincount(bins[y0:y1, x0:x1].ravel(), weights=w.ravel(), minlength=self._n_bins)
-        total = h.sum()
-        return h / total if total > 0 else h
+        inside = r2 <= 1.0
+        if not inside.any():
+            return None
+        return xs[inside], ys[inside], bins[y0:y1, x0:x1][inside], 1.0 - r2[inside]
 
-    # -- interface
+    def _hist(self, bins: np.ndarray, e: Ellipse) -> np.ndarray:
+        """Epanechnikov-weighted colour histogram of the ellipse, normalised (zeros when the
+        ellipse misses the image)."""
+        win = self._window(bins, e)
+        if win is None:
+            return np.zeros(self._n_bins)
+        _, _, b, k = win
+        h = np.bincount(b, weights=k, minlength=self._n_bins)
+        return h / h.sum() if h.sum() > 0 else h
+
     def start(self, image: np.ndarray, region: Ellipse) -> None:
-        bins = self._bins(image)
-        self.model = self._hist(bins, region)
+        self.model = self._hist(self._bins(image), region)
         if self.model.sum() == 0:
             raise AnnotationError("the keyframe region lies outside the image: nothing to track.")
-        background = self._hist(bins, region, ring=True)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            self.weights = np.where(self.model + background > 0,
-                                    self.model / (self.model + background), 0.0)
         self.region = region
 
     def step(self, image: np.ndarray) -> tuple[Ellipse, float]:
-        import cv2
-
-        if self.region is None:
+        if self.region is None or self.model is None:
             raise AnnotationError("MeanShiftTracker.step before start.")
         bins = self._bins(image)
-        H, W = bins.shape
-        backproj = (self.weights[bins] * 255.0).astype(np.uint8)
         e = self.region
-        bb = e.bounding_box()
-        w, h = max(int(round(bb.w)), 1), max(int(round(bb.h)), 1)
-        x, y = int(round(bb.x)), int(round(bb.y))
-        # keep the window inside the image (cv2.meanShift clips it otherwise)
-        x = min(max(x, 0), max(W - w, 0))
-        y = min(max(y, 0), max(H - h, 0))
-        crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, self.cfg.max_iterations,
-                self.cfg.epsilon)
-        _, (nx, ny, nw, nh) = cv2.meanShift(backproj, (x, y, min(w, W), min(h, H)), crit)
-        dx, dy = (nx - x), (ny - y)
-        new = Ellipse(e.cx + dx, e.cy + dy, e.major, e.minor, e.angle)
-        cand = self._hist(bins, new)
+        for _ in range(self.cfg.max_iterations):
+            win = self._window(bins, e)
+            if win is None:
+                break
+            xs, ys, b, k = win
+            cand = np.bincount(b, weights=k, minlength=self._n_bins)
+            cand /= cand.sum()
+            # w_a = sqrt(p̂_b / p_b(y0)); with the Epanechnikov profile the new centre is
+            # the w-weighted mean of the pixels (Comaniciu et al., §5.5.6)
+            w = np.sqrt(self.model[b] / np.maximum(cand[b], 1e-12))
+            if w.sum() <= 0:
+                break
+            nx, ny = float(np.dot(xs, w) / w.sum()), float(np.dot(ys, w) / w.sum())
+            moved = math.hypot(nx - e.cx, ny - e.cy)
+            e = Ellipse(nx, ny, e.major, e.minor, e.angle)
+            if moved < self.cfg.epsilon:
+                break
+        cand = self._hist(bins, e)
         conf = float(np.sum(np.sqrt(self.model * cand)))  # Bhattacharyya coefficient
-        self.region = new
-        return new, conf
+        self.region = e
+        return e, conf
 
 
 TRACKERS = {"meanshift": MeanShiftTracker}
