@@ -1,19 +1,121 @@
-"""``hmtt-track``: run a tracker on a sequence."""
+"""``hmtt-track``: run a tracker on a sequence and write its tracks.
+
+The tracker is chosen by name from the registry :data:`hmtt.pipeline.TRACKERS` (``hmtt``,
+``llt``, ``pf``, ``baseline``, and whatever is registered there with
+:func:`hmtt.pipeline.register_tracker`); each runner returns a
+:class:`~hmtt.pipeline.TrackingOutput`. The CLI writes ``DIR/tracks.txt`` (MOTChallenge:
+the sequence's first frame is frame 1) and ``DIR/tracks.xml`` (hmtt XML, the sequence's
+own frame numbers), and with ``--save-maps`` the class maps as PNG.
+"""
 
 from __future__ import annotations
 
-from hmtt.cli._common import make_parser, run
+import argparse
+import sys
+from pathlib import Path
+
+from hmtt.cli._common import add_common, make_parser, print_json, run
+from hmtt.errors import HmttError
+
+__all__ = ["build_parser", "main", "write_class_maps"]
 
 DESCRIPTION = """Run a multiple-target tracker on a sequence and write its tracks.
 
 SEQUENCE is an image folder, a video file, a MOTChallenge folder, a folder written by
-`hmtt-data synth`, or synth:SCENARIO[:SEED]."""
+`hmtt-data synth`, or synth:SCENARIO[:SEED].
+
+Writes OUT/tracks.txt (MOTChallenge results; the sequence's first frame is frame 1, so
+CAVIAR frame 0 is written as 1) and OUT/tracks.xml (hmtt XML in the sequence's own frame
+numbers; for trackers with low-level tracks these are included as targets marked
+level=llt, which tracks.txt leaves out). With --save-maps, also the per-pixel class maps
+as PNG (Fig. 5.15a colours: foreground magenta, shadow green, highlight red, dark
+foreground yellow, light foreground orange, intensity foreground lilac, intensity
+background cyan, unmodelled dark blue, unmodelled and moving white).
+
+Without --regions, a synthetic scene's own ROI is used, otherwise the whole image."""
 
 
-def build_parser():
-    p = make_parser("hmtt-track", DESCRIPTION)
+def _trackers() -> list[tuple[str, str]]:
+    from hmtt.pipeline import TRACKERS
+
+    return [(n, TRACKERS[n].description) for n in sorted(TRACKERS)]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    lines = "\n".join(f"  {n:<9} {d}" for n, d in _trackers())
+    p = make_parser("hmtt-track", DESCRIPTION + "\n\ntrackers:\n" + lines)
+    p.add_argument("sequence", metavar="SEQUENCE", help="sequence to track (see above)")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR",
+                   help="output folder for tracks.txt and tracks.xml")
+    p.add_argument("--tracker", "--stage", dest="tracker", default="llt", metavar="NAME",
+                   help="tracker to run (default llt; see the list above)")
+    p.add_argument("--config", type=Path, metavar="FILE",
+                   help="TOML configuration of the tracker (llt: [detection] and [lowlevel] tables)")
+    p.add_argument("--regions", type=Path, metavar="FILE",
+                   help="scene regions TOML (roi, security_border, ignore), image pixels")
+    p.add_argument("--save-maps", "--save-classmap", dest="save_maps", nargs="?", type=Path,
+                   const=True, default=None, metavar="DIR",
+                   help="write the class maps as PNG to DIR (default OUT/classmaps)")
+    add_common(p)
     return p
 
 
+def write_class_maps(class_maps, out_dir: Path) -> int:
+    """Write ``{frame number: (H, W) uint8 class map}`` as ``classmap_NNNNNN.png`` coloured
+    per class (Fig. 5.15a). Returns the number of files written."""
+    import cv2
+    import numpy as np
+
+    from hmtt._io import atomic_write_bytes
+    from hmtt.detection.segmentation import colourise
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    n = 0
+    for number in sorted(class_maps):
+        rgb = colourise(np.asarray(class_maps[number]))
+        ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
+        if not ok:
+            raise HmttError(f"frame {number}: PNG encoding of the class map failed")
+        atomic_write_bytes(out_dir / f"classmap_{number:06d}.png", buf.tobytes())
+        n += 1
+    return n
+
+
+def _handle(args: argparse.Namespace) -> int:
+    from hmtt.annotations import Kind
+    from hmtt.datasets import open_sequence
+    from hmtt.datasets.formats import save_annotation
+    from hmtt.pipeline import get_tracker
+
+    entry = get_tracker(args.tracker)
+    seq = open_sequence(args.sequence)
+    maps = args.out / "classmaps" if args.save_maps is True else args.save_maps
+    out = entry(seq, config=args.config, regions=args.regions, quiet=args.quiet,
+                keep_layers=maps is not None)
+    result = out.result
+    # tracks.txt holds the tracker's single-target tracks, not its low-level tracks
+    llt_keys = {t.key for t in result.targets if dict(t.attributes).get("level") == "llt"}
+    tracks_only = result.with_records(r for r in result.records
+                                      if (r.kind, r.target_id) not in llt_keys
+                                      and r.kind == Kind.SINGLE)
+    tracks_only = tracks_only.replace(targets=tuple(t for t in tracks_only.targets
+                                                    if t.key not in llt_keys))
+    args.out.mkdir(parents=True, exist_ok=True)
+    txt, xml = args.out / "tracks.txt", args.out / "tracks.xml"
+    save_annotation(tracks_only, txt, format="mot")
+    save_annotation(result, xml, format="hmtt")
+    summary = dict(out.summary, sequence=seq.name, tracks_txt=str(txt), tracks_xml=str(xml))
+    if maps is not None:
+        if out.class_maps is None:
+            raise HmttError(f"tracker {args.tracker!r} produces no class maps; drop --save-maps")
+        summary["class_maps"] = str(maps)
+        summary["class_map_files"] = write_class_maps(out.class_maps, maps)
+    if args.json:
+        print_json(summary)
+    elif not args.quiet:
+        print(f"{seq.name}: {summary.get('frames', '?')} frames -> {txt}, {xml}", file=sys.stderr)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    return run(build_parser(), argv)
+    return run(build_parser(), argv, _handle)

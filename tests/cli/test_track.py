@@ -1,0 +1,100 @@
+"""``hmtt-track`` in-process: outputs, frame numbering, class maps, registry, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from hmtt.cli import track
+
+
+def _folder(tmp_path, n=40, first=5, h=60, w=80):
+    """Image folder img0005.png ... with a red square moving 1 px per frame."""
+    rng = np.random.default_rng(0)
+    base = rng.uniform(60, 180, (h, w, 3))
+    d = tmp_path / "frames"
+    d.mkdir()
+    for t in range(n):
+        f = base + rng.normal(0, 2.0, (h, w, 3))
+        x = 5 + t
+        f[20:40, x:x + 10] = (220, 30, 30)
+        img = np.clip(f, 0, 255).astype(np.uint8)
+        cv2.imwrite(str(d / f"img{first + t:04d}.png"), img[..., ::-1])
+    return d
+
+
+def _config(tmp_path):
+    p = tmp_path / "cfg.toml"
+    p.write_text("[detection]\ntraining_frames = 20\nthreshold_frames = 5\nmin_blob_area = 20\n")
+    return p
+
+
+def test_llt_writes_mot_and_xml_with_the_right_frame_numbers(tmp_path, capsys):
+    seq = _folder(tmp_path)
+    out = tmp_path / "out"
+    rc = track.main([str(seq), "--out", str(out), "--config", str(_config(tmp_path)),
+                     "--quiet", "--json", "--save-maps"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["tracker"] == "llt" and summary["frames"] == 40
+    assert summary["llts_confirmed"] >= 1
+    rows = [line.split(",") for line in (out / "tracks.txt").read_text().splitlines()]
+    assert rows and len(rows[0]) == 10
+    frames = sorted({int(r[0]) for r in rows})
+    assert frames[0] >= 1 and frames[-1] <= 40  # MOT numbering: the first image is frame 1
+    from hmtt.datasets.formats import load_annotation
+
+    ann = load_annotation(out / "tracks.xml")
+    assert ann.sequence.first_frame == 5
+    xml_frames = sorted({r.frame for r in ann.records})
+    assert xml_frames == [f + 4 for f in frames]  # the sequence's own numbers (img0005 = 5)
+    rec = ann.records_at(30)[0]
+    assert rec.box.w == pytest.approx(10, abs=2) and rec.box.h == pytest.approx(20, abs=2)
+    assert rec.box.x == pytest.approx(5 + 25, abs=2)
+    maps = sorted((out / "classmaps").glob("classmap_*.png"))
+    assert len(maps) == 40 and maps[0].name == "classmap_000005.png"
+    cm = cv2.imread(str(maps[25]))[..., ::-1]
+    magenta = np.all(cm == (255, 0, 255), axis=2)  # FgC pixels on the square
+    assert magenta[20:40, 30:40].mean() > 0.8
+
+
+def test_unknown_tracker_lists_the_valid_ones(tmp_path, capsys):
+    rc = track.main([str(_folder(tmp_path)), "--out", str(tmp_path / "o"), "--tracker", "nope"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "unknown tracker 'nope'" in err and "'llt'" in err
+
+
+def test_short_sequence_and_bad_regions_fail_clearly(tmp_path, capsys):
+    seq = _folder(tmp_path, n=30)
+    rc = track.main([str(seq), "--out", str(tmp_path / "o"), "--quiet"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "30 frames, shorter than the detection level's training window" in err
+    reg = tmp_path / "r.toml"
+    reg.write_text("roi = [[0, 0], [500, 0], [500, 50]]\n")
+    rc = track.main([str(seq), "--out", str(tmp_path / "o"), "--quiet", "--regions", str(reg),
+                     "--config", str(_config(tmp_path))])
+    assert rc == 1
+    assert "outside the 80x60 image" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[detection]\ntraining_frames = 1\n")
+    assert track.main([str(seq), "--out", str(tmp_path / "o"), "--config", str(bad)]) == 1
+    assert "training_frames" in capsys.readouterr().err
+
+
+def test_help_and_usage():
+    assert track.main(["--help"]) == 0
+    assert track.main([]) == 2
+
+
+def test_trackers_come_from_the_pipeline_registry(capsys):
+    from hmtt.pipeline import TRACKERS
+
+    assert track.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for name in TRACKERS:
+        assert f"  {name} " in out
