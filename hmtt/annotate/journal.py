@@ -80,6 +80,9 @@ class Journal:
                 raise AnnotationError(f"{self.path}, line {i}: corrupt journal entry ({exc}); "
                                       "move the journal away to keep editing (the annotation "
                                       "file itself is intact).") from None
+            if isinstance(e.get("v"), int) and e["v"] > JOURNAL_VERSION:
+                raise AnnotationError(f"{self.path}, line {i}: journal version {e['v']} is newer "
+                                      f"than this hmtt reads ({JOURNAL_VERSION}); upgrade hmtt.")
             entries.append(e)
         return entries, torn
 

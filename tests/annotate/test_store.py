@@ -192,3 +192,11 @@ def test_edits_keep_the_file_permissions(small, tmp_path):
         os.chmod(gt, 0o640)
         st.commit(edits.relabel(st.annotation, 1, "x"), "relabel 1 x")
     assert os.stat(gt).st_mode & 0o777 == 0o640
+
+
+def test_a_newer_journal_is_refused(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    AnnotationStore.create(gt, small, command="init").close()
+    Journal(journal_path(gt)).append({"v": 99, "n": 2, "op": "edit"})
+    with pytest.raises(AnnotationError, match="journal version 99 is newer"):
+        AnnotationStore(gt).open()

@@ -167,6 +167,15 @@ def test_apply_script_all_or_nothing(capsys, gt, tmp_path):
     assert run(capsys, "undo", gt)[0] == 0 and load_annotation(gt).records == ()
 
 
+def test_apply_from_stdin(capsys, gt, monkeypatch):
+    import io
+
+    monkeypatch.setattr("sys.stdin", io.StringIO("add-target 4 --label x\n"))
+    code, out, _ = run(capsys, "apply", gt, "-", "--json")
+    assert code == 0 and json.loads(out)["command"] == "# apply <stdin>\nadd-target 4 --label x"
+    assert load_annotation(gt).target(4).label == "x"
+
+
 def test_lock_conflict(capsys, gt):
     from hmtt.annotate.store import FileLock
 
