@@ -189,3 +189,30 @@ def test_groups_are_not_written(tmp_path):
     out = tmp_path / "o.xml"
     cvat.write(ann, out)
     assert load_annotation(out).target_ids(Kind.GROUP) == []
+
+
+OUTSIDE_ONLY = b"""<annotations><version>1.1</version>
+<track id="0" label="person">
+  <box frame="0" outside="1" occluded="0" keyframe="1" xtl="1" ytl="2" xbr="10" ybr="20"/>
+  <box frame="3" outside="1" occluded="0" keyframe="1" xtl="1" ytl="2" xbr="10" ybr="20"/>
+</track>
+<track id="1" label="person">
+  <box frame="1" outside="0" occluded="0" keyframe="1" xtl="1" ytl="2" xbr="10" ybr="20"/>
+</track>
+</annotations>"""
+
+
+def test_a_track_with_only_outside_shapes_is_reported_as_lost(tmp_path):
+    # It is read as a declared target without records; no format but hmtt XML can hold
+    # such a target, and the writers used to drop it while reporting "lossless".
+    src = tmp_path / "outside.xml"
+    src.write_bytes(OUTSIDE_ONLY)
+    ann = load_annotation(src)
+    assert ann.target_ids() == [0, 1] and [r.target_id for r in ann.records] == [1]
+    for fmt, name in (("cvat", "o.cvat.xml"), ("caviar", "o.caviar.xml"),
+                      ("pets", "o.pets.xml"), ("mot", "o.txt")):
+        dropped = save_annotation(ann, tmp_path / name, fmt)
+        assert "1 target(s) without any record (single 0): not written" in dropped, fmt
+        assert load_annotation(tmp_path / name, fmt).target_ids() == [1], fmt
+    assert save_annotation(ann, tmp_path / "o.xml", "hmtt") == []
+    assert load_annotation(tmp_path / "o.xml").target_ids() == [0, 1]

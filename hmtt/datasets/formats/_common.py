@@ -15,7 +15,8 @@ from hmtt.errors import AnnotationError, FormatError
 T = TypeVar("T")
 
 __all__ = ["fmt_num", "fmt_exact", "parse_float", "parse_int", "parse_bool01", "where",
-           "located", "get_attr", "merge_attrs", "split_attrs", "attr_dict"]
+           "located", "get_attr", "merge_attrs", "split_attrs", "attr_dict",
+           "recordless_targets"]
 
 
 def fmt_exact(v: float) -> str:
@@ -159,3 +160,17 @@ def record_box(r) -> "Box":
     except (OverflowError, ValueError) as exc:
         raise AnnotationError(f"frame {r.frame}, {r.kind} {r.target_id}: cannot derive a box "
                               f"from the region: {exc}") from None
+
+
+def recordless_targets(ann) -> list[str]:
+    """The loss of the declared targets (single or group) that have no record: a CVAT
+    track with only ``outside`` shapes, a target kept after its records were removed. The
+    per-frame formats (CAVIAR, PETS, MOT, CVAT) hold a target only through its records, so
+    such a target is not written; ``[]`` when every target has a record."""
+    with_records = {(r.kind, r.target_id) for r in ann.records}
+    missing = [t for t in ann.targets if (t.kind, t.target_id) not in with_records]
+    if not missing:
+        return []
+    shown = ", ".join(f"{t.kind.value} {t.target_id}" for t in missing[:5])
+    more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+    return [f"{len(missing)} target(s) without any record ({shown}{more}): not written"]

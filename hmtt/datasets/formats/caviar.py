@@ -73,7 +73,8 @@ from lxml import etree
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord, attrs
 from hmtt.datasets.formats._common import (fmt_num, frame_range, located, parse_float,
-                                           parse_int, record_box, split_attrs, where)
+                                           parse_int, record_box, recordless_targets,
+                                           split_attrs, where)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
@@ -471,6 +472,7 @@ def losses(ann: Annotation) -> list[str]:
         out.append("image size and frame rate")
     if ann.provenance is not None or ann.attributes:
         out.append("provenance and annotation attributes")
+    out += recordless_targets(ann)
     return out
 
 

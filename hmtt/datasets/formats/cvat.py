@@ -45,7 +45,7 @@ from lxml import etree
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord, attrs
 from hmtt.datasets.formats._common import (fmt_num, located, parse_bool01, parse_float,
-                                           parse_int, record_box, where)
+                                           parse_int, record_box, recordless_targets, where)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box, Polygon
@@ -317,9 +317,7 @@ def to_bytes(ann: Annotation) -> bytes:
     end = ann.sequence.n_frames
     for t in singles:
         recs = ann.track(t.target_id)
-        if not recs and C + "outside" not in dict(t.attributes):
-            continue
-        if not recs:
+        if not recs:  # no geometry to write a shape with: reported by losses()
             continue
         if t.target_id < 0:
             raise AnnotationError(f"CVAT track ids are non-negative. Got target {t.target_id}.")
@@ -386,6 +384,7 @@ def losses(ann: Annotation) -> list[str]:
         out.append("frame rate")
     if ann.provenance is not None or any(not k.startswith(C) for k, _ in ann.attributes):
         out.append("provenance and annotation attributes")
+    out += recordless_targets(ann)
     return out
 
 

@@ -26,7 +26,7 @@ import os
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, TargetRecord, attrs
-from hmtt.datasets.formats._common import fmt_num, record_box
+from hmtt.datasets.formats._common import fmt_num, record_box, recordless_targets
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
 
@@ -210,6 +210,7 @@ def losses(ann: Annotation) -> list[str]:
         out.append("sequence name, image size and frame rate")
     if ann.provenance is not None or any(not k.startswith("mot.") for k, _ in ann.attributes):
         out.append("provenance and annotation attributes")
+    out += recordless_targets(ann)
     return out
 
 
