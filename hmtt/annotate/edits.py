@@ -440,6 +440,8 @@ def _caviar_appearance(r: TargetRecord) -> TargetRecord:
         text = "occluded"
     elif not r.occluded and text == "occluded":
         text = "visible"
+    elif not r.keyframe and text in ("appear", "disappear"):
+        text = "visible"  # an interpolated frame is neither the first nor the last
     return r.replace(attributes=_set_attr(r.attributes, _CAVIAR_APPEARANCE, text))
 
 

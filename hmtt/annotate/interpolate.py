@@ -15,7 +15,8 @@ non-keyframe record in between gets the new geometry but keeps its own occlusion
 hidden regions and attributes; a keyframe is never touched. A gap with a frame marked absent (an ``outside`` mark of
 :func:`hmtt.annotate.edits.mark_outside`, or a CVAT ``outside`` marker:
 :func:`hmtt.annotate.edits.absent_frames`) is not filled, nor one longer than ``max_gap``. The occluded flag is kept only when both
-keyframes have it; hidden-region polygons are not interpolated.
+keyframes have it; hidden-region polygons are not interpolated. Free attributes are those
+of the earlier keyframe (a CAVIAR ``appearance`` becomes ``visible`` or ``occluded``).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hmtt.annotate.edits import FrameRange, absent_frames
+from hmtt.annotate.edits import FrameRange, _caviar_appearance, absent_frames
 from hmtt.annotations import Annotation, Kind, Source, TargetRecord
 from hmtt.errors import AnnotationError
 from hmtt.geometry import Box, Ellipse, Polygon
@@ -92,10 +93,12 @@ def interpolate_records(k0: TargetRecord, k1: TargetRecord, frame: int,
     p1 = {n: (x, y) for n, x, y in k1.parts}
     parts = tuple((n, _lerp(x, p1[n][0], s), _lerp(y, p1[n][1], s)) for n, x, y in k0.parts
                   if n in p1)
-    return TargetRecord(frame, k0.target_id, k0.kind, ellipse=ellipse, box=box, contour=contour,
-                        visible=k0.visible or k1.visible, occluded=k0.occluded and k1.occluded,
-                        parts=parts, members=k0.members, keyframe=False,
-                        source=Source.INTERPOLATED, attributes=k0.attributes)
+    rec = TargetRecord(frame, k0.target_id, k0.kind, ellipse=ellipse, box=box, contour=contour,
+                       visible=k0.visible or k1.visible, occluded=k0.occluded and k1.occluded,
+                       parts=parts, members=k0.members, keyframe=False,
+                       source=Source.INTERPOLATED, attributes=k0.attributes)
+    # a CAVIAR 'appear' of k0 must not be copied onto the frames after it
+    return _caviar_appearance(rec)
 
 
 def interpolate(ann: Annotation, *, target_id: int | None = None,

@@ -91,3 +91,11 @@ def test_groups_interpolate_in_their_own_namespace():
     r = out.records_at(1, Kind.GROUP)[0]
     assert r.box.x == 10 and r.members == (1, 2)
     assert out.records_at(1, Kind.SINGLE)[0].box == Box(0, 0, 1, 1)
+
+
+def test_caviar_appearance_of_the_first_keyframe_is_not_copied():
+    k0 = TargetRecord(0, 1, box=Box(0, 0, 10, 10), attributes=(("caviar.appearance", "appear"),
+                                                               ("caviar.role", "walker")))
+    k1 = TargetRecord(2, 1, box=Box(2, 0, 10, 10), attributes=(("caviar.appearance", "visible"),))
+    r = interpolate_records(k0, k1, 1)
+    assert dict(r.attributes) == {"caviar.appearance": "visible", "caviar.role": "walker"}
