@@ -98,7 +98,9 @@ def _report(args, store, entry_cmd: str, ctx, *, dry_run: bool = False) -> None:
 def _add_spec_args(p: argparse.ArgumentParser, spec) -> None:
     for a in spec.args:
         mv = a.metavar or a.name.upper().replace("-", "_")
-        helptext = a.help + (f" (one of {', '.join(a.choices)})" if a.choices else "")
+        helptext = a.help
+        if a.choices and not all(c in a.help for c in a.choices):
+            helptext += f" (one of {', '.join(a.choices)})"
         if a.flag:
             p.add_argument(f"--{a.name}", dest=a.dest, action="store_true", help=helptext)
         elif a.option:
@@ -113,11 +115,14 @@ def _add_spec_args(p: argparse.ArgumentParser, spec) -> None:
 
 
 def _edit_parser(sub, spec, name: str) -> None:
-    desc = spec.help[0].upper() + spec.help[1:] + "."
+    import textwrap
+
+    desc = textwrap.fill(spec.help[0].upper() + spec.help[1:] + ".", 88)
     if spec.example:
         desc += f"\n\nScript line example:\n    {spec.example}"
-    desc += ("\n\nThe edit is journalled (undo with 'hmtt-annotate undo') and saved "
-             "atomically before the command returns.")
+    desc += "\n\n" + textwrap.fill(
+        "The edit is journalled (undo with 'hmtt-annotate undo') and saved atomically "
+        "before the command returns.", 88)
     p = sub.add_parser(name, help=spec.help, description=desc, formatter_class=_RAW)
     p.add_argument("gt_file", metavar="GT", help="the annotation file")
     _add_spec_args(p, spec)
