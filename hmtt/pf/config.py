@@ -62,6 +62,7 @@ class PFConfig:
     alpha_appearance: float = 0.1  # α_A / α_p of eqs. 4.39, 4.48 *(default)*
     alpha_expected: float = 0.1  # α of eq. 4.40, expected likelihood λ *(default)*
 
+    exit_outside: bool = True  # a target whose estimated centre leaves the image has exited (not in the thesis)
     occlusion_overlap: float = 0.3  # predicted fraction of a target covered by others (§4.7.6) *(default)*
     resampling: str = "multinomial"  # "multinomial" = Algorithm 1; "systematic" (lower variance)
 

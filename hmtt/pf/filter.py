@@ -93,6 +93,8 @@ class PFTargetState:
     predicted_overlap : float in [0, 1], fraction of its predicted ellipse covered by the
         other targets' predicted ellipses
     appearance_updated : bool, whether size and appearance were updated this frame
+    exited : bool, the estimated centre has left the image (``exit_outside``): the target is
+        no longer updated and has given its samples to the others
     """
 
     target_id: int
@@ -107,6 +109,7 @@ class PFTargetState:
     survival_diagnostic: float
     predicted_overlap: float
     appearance_updated: bool
+    exited: bool = False
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -263,7 +266,8 @@ def _overlap_fractions(pos: np.ndarray, size: np.ndarray, angle: np.ndarray,
 class _Target:
     """Mutable per-target state inside the filter."""
 
-    __slots__ = ("target_id", "pos", "vel", "size", "angle", "model", "lam", "occluded")
+    __slots__ = ("target_id", "pos", "vel", "size", "angle", "model", "lam", "occluded",
+                 "exited")
 
     def __init__(self, target_id: int, pos: np.ndarray, vel: np.ndarray, size: np.ndarray,
                  angle: float) -> None:
@@ -275,6 +279,7 @@ class _Target:
         self.model: np.ndarray | None = None
         self.lam = math.nan
         self.occluded = False
+        self.exited = False
 
     def ellipse(self) -> Ellipse:
         return Ellipse.make(self.pos[0], self.pos[1], max(self.size[0], 1e-3),
@@ -431,6 +436,9 @@ class ParticleFilter:
         for l, t in enumerate(tg):
             sel = lab == l
             info = {"lik": math.nan, "D": math.nan, "updated": False}
+            if t.exited:  # left the image: frozen
+                states_upd.append(info)
+                continue
             if not sel.any():  # lost all its samples: only propagate
                 t.pos = t.pos + t.vel
                 states_upd.append(info)
@@ -473,19 +481,28 @@ class ParticleFilter:
                 info["updated"] = True
             states_upd.append(info)
 
-        # ---- RE-SAMPLING (Algorithm 3: occluded targets' samples are kept)
+        # a target whose estimated centre left the image has exited (not in the thesis)
+        if c.exit_outside:
+            for t in tg:
+                if not t.exited and not (0 <= t.pos[0] < frame.width and 0 <= t.pos[1] < frame.height):
+                    t.exited, t.occluded = True, False
+        exited = np.array([t.exited for t in tg])
+
+        # ---- RE-SAMPLING (Algorithm 3: occluded targets' samples are kept; exited targets'
+        # samples get no weight, so they all go to the other targets)
         occluded = np.array([t.occluded for t in tg])
         keep = occluded[lab] if c.occlusion_handling else np.zeros(len(s), bool)
         free = np.flatnonzero(~keep)
+        draw_w = np.where(exited[lab], 0.0, wn)
         new_s = pred.copy()
         new_lab = lab.copy()
         survival = np.full(n_t, math.nan)
-        if len(free):
-            idx = free[resample_indices(wn[free], len(free), rng, method=c.resampling)]
+        if len(free) and draw_w[free].sum() > 0:
+            idx = free[resample_indices(draw_w[free], len(free), rng, method=c.resampling)]
             new_s[free] = pred[idx]
             new_lab[free] = lab[idx]
             for l in range(n_t):
-                if counts_before[l] and not occluded[l]:
+                if counts_before[l] and not occluded[l] and not exited[l]:
                     parents = np.unique(idx[lab[idx] == l])
                     survival[l] = 100.0 * len(parents) / counts_before[l]
         self._samples, self._labels = new_s, new_lab
@@ -494,7 +511,8 @@ class ParticleFilter:
         states = tuple(PFTargetState(
             t.target_id, t.ellipse(), (float(t.vel[0]), float(t.vel[1])), bool(t.occluded),
             float(info["lik"]), float(t.lam), int(counts_before[l]), int(counts_after[l]),
-            float(survival[l]), float(info["D"]), float(overlap[l]), bool(info["updated"]))
+            float(survival[l]), float(info["D"]), float(overlap[l]), bool(info["updated"]),
+            bool(t.exited))
             for l, (t, info) in enumerate(zip(tg, states_upd)))
         return PFSnapshot(frame.index, frame.number, states, lab.copy(), pred, wn)
 
@@ -572,6 +590,8 @@ def run_filter(sequence: Sequence, config: PFConfig, *, init=None, quiet: bool =
         snap = pf.update(frame)
         snaps.append(snap)
         for t in snap.targets:
+            if t.exited:  # no record once the estimate has left the image
+                continue
             records.append(TargetRecord(
                 frame=frame.number, target_id=t.target_id, ellipse=t.ellipse,
                 box=t.ellipse.bounding_box(), occluded=t.occluded, source=Source.TRACKER,

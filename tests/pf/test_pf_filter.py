@@ -235,3 +235,22 @@ def test_initialisation_sources_and_errors():
         run_tracker(seq, PFConfig(), init=[dets[0], dets[0].replace(frame=3, target_id=8)], quiet=True)
     with pytest.raises(AnnotationError, match="no visible"):
         run_tracker(seq, PFConfig(), init=Annotation(), quiet=True)
+
+
+def test_target_leaving_the_image_exits_and_gives_its_samples_up():
+    from _pf_scenes import moving_ellipses
+
+    red = ((210, 40, 40), lambda t: Ellipse(100 + 3.0 * t, 40, 30, 16, math.pi / 2))
+    blue = ((40, 70, 210), lambda t: Ellipse(60, 85, 30, 16, math.pi / 2))
+    seq = moving_ellipses([red, blue], n_frames=40)
+    ann, snaps = run_filter(seq, PFConfig())
+    exit_frame = next(s.frame_number for s in snaps if s.target(0).exited)
+    assert 18 <= exit_frame <= 30  # the red centre crosses x = 160 at frame 20
+    assert max(r.frame for r in ann.track(0)) == exit_frame - 1
+    last = snaps[-1]
+    assert last.target(0).exited and last.target(0).n_samples == 0
+    assert last.target(1).n_samples == 100 and not last.target(1).exited
+    assert abs(last.target(1).ellipse.cx - 60) < 3 and abs(last.target(1).ellipse.cy - 85) < 3
+    # the switch off: the estimate stays in the filter (and wanders) as in the thesis
+    ann2, snaps2 = run_filter(seq, PFConfig(exit_outside=False))
+    assert not any(t.exited for s in snaps2 for t in s.targets) and len(ann2.track(0)) == 40
