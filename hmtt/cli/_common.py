@@ -42,7 +42,8 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None,
         handler: Callable[[argparse.Namespace], int] | None = None) -> int:
     """Parse ``argv`` and call ``handler`` (or ``args.func``); map errors to exit codes.
 
-    A :class:`~hmtt.errors.HmttError` prints ``PROG: error: message`` and returns 1; usage
+    A :class:`~hmtt.errors.HmttError` or an ``OSError`` (the message names the file) prints
+    ``PROG: error: message`` and returns 1; usage
     errors return 2; ``--help`` returns 0.
     """
     try:
@@ -56,6 +57,9 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None,
     try:
         return int(func(args) or 0)
     except HmttError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return EXIT_FAIL
+    except OSError as exc:  # an output that cannot be written (no such folder, full disk, ...)
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return EXIT_FAIL
     except KeyboardInterrupt:

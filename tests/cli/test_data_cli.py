@@ -185,6 +185,16 @@ def test_synth_bad_size_is_usage_error(capsys, synth, tmp_path):
     assert code == 2 and "size" in err
 
 
+def test_synth_unwritable_output_fails_with_a_message_not_a_traceback(capsys, synth, tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    code, _, err = _run(capsys, ["synth", "groups", "--out", str(blocker / "scene"),
+                                 "--frames", "2", "--quiet"])
+    assert code == 1
+    assert err.startswith("hmtt-data: error: ") and str(blocker) in err
+    assert "Traceback" not in err
+
+
 def test_demo(capsys, synth, tmp_path):
     out_dir = tmp_path / "demo"
     code, out, _ = _run(capsys, ["demo", "--out", str(out_dir), "--previews", "3", "--quiet",
