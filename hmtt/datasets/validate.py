@@ -23,8 +23,6 @@ import math
 import os
 from dataclasses import dataclass
 
-from lxml import etree
-
 from hmtt.annotations import Annotation, Kind
 from hmtt.datasets.formats import detect_format, load_annotation
 from hmtt.datasets.formats import hmtt_xml
@@ -152,20 +150,10 @@ def _validate_hmtt(path: str) -> list[Problem]:
     if root.tag != "hmtt":
         return [Problem(f"root element is <{root.tag}>, expected <hmtt>", path, root.sourceline,
                         root.tag)]
-    sch = hmtt_xml.schema()
-    if not sch.validate(tree):
-        out = []
-        for err in sch.error_log:
-            el = None
-            if err.path:
-                try:
-                    found = tree.xpath(err.path)
-                    el = found[0] if found and isinstance(found[0], etree._Element) else None
-                except etree.XPathError:
-                    el = None
-            out.append(Problem(f"schema: {err.message}", path, err.line or None,
-                               None if el is None else el.tag))
-        return out
+    errors = hmtt_xml.schema_errors(tree)
+    if errors:
+        return [Problem(f"schema: {message}", path, line, element)
+                for message, line, element in errors]
     out: list[Problem] = []
     seq = root.find("sequence")
     lo = int(seq.get("first_frame"))

@@ -11,6 +11,7 @@ from hmtt.annotations import (Annotation, Event, EventKind, Kind, Provenance, Se
                               Source, Target, TargetRecord)
 from hmtt.datasets.formats import detect_format, hmtt_xml, load_annotation, save_annotation
 from hmtt.datasets.validate import check_annotation, validate
+from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box, Ellipse, Polygon
 
@@ -178,3 +179,21 @@ def test_schema_is_shipped_and_rejects_wrong_root(tmp_path):
     with pytest.raises(FormatError) as ei:
         load_annotation(p, "hmtt")
     assert ei.value.element == "other"
+
+
+def test_schema_errors_lists_every_violation_and_read_reports_the_first(tmp_path):
+    body = (GOOD_TARGETS + '\n<frames>\n<frame number="0">\n'                       # 4-6 7 8
+            '<record target="1" kind="triple" source="manual" keyframe="1" visible="1" '
+            'occluded="0"><box x="0" y="0" w="1" h="1"/></record>\n'                  # 9
+            '<record target="1" kind="single" source="robot" keyframe="1" visible="1" '
+            'occluded="0"><box x="0" y="0" w="1" h="1"/></record>\n'                  # 10
+            '</frame>\n</frames>\n<events/>')
+    p = tmp_path / "two.xml"
+    p.write_bytes(_doc(body))
+    errors = hmtt_xml.schema_errors(parse_xml(p))
+    assert [(line, element) for _, line, element in errors] == [(9, "record"), (10, "record")]
+    assert "triple" in errors[0][0] and "robot" in errors[1][0]
+    assert [(pr.line, pr.element) for pr in validate(p)] == [(9, "record"), (10, "record")]
+    with pytest.raises(FormatError) as ei:
+        load_annotation(p, "hmtt")
+    assert (ei.value.line, ei.value.element) == (9, "record") and "triple" in str(ei.value)

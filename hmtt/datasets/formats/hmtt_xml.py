@@ -44,7 +44,8 @@ from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box, Ellipse, Polygon
 
-__all__ = ["read", "write", "losses", "to_bytes", "from_tree", "schema", "FORMAT_VERSION"]
+__all__ = ["read", "write", "losses", "to_bytes", "from_tree", "schema", "schema_errors",
+           "FORMAT_VERSION"]
 
 FORMAT_VERSION = "1"
 
@@ -164,21 +165,31 @@ def losses(ann: Annotation) -> list[str]:
 
 # ----------------------------------------------------------------------------- reading
 
-def _schema_error(tree: etree._ElementTree, path: str) -> None:
+def schema_errors(tree: etree._ElementTree) -> list[tuple[str, int | None, str | None]]:
+    """``(message, line, element tag)`` of every XSD violation of ``tree`` (``[]`` when it
+    follows the schema); the element is found from the error's XPath when it names one."""
     sch = schema()
     if sch.validate(tree):
-        return
-    err = sch.error_log[0]
-    el = None
-    if err.path:
-        try:
-            found = tree.xpath(err.path)
-            el = found[0] if found and isinstance(found[0], etree._Element) else None
-        except etree.XPathError:
-            el = None
-    element = el.tag if el is not None else None
-    raise FormatError(f"does not follow the hmtt schema: {err.message}", path=path,
-                      line=err.line or None, element=element)
+        return []
+    out = []
+    for err in sch.error_log:
+        el = None
+        if err.path:
+            try:
+                found = tree.xpath(err.path)
+                el = found[0] if found and isinstance(found[0], etree._Element) else None
+            except etree.XPathError:
+                el = None
+        out.append((err.message, err.line or None, None if el is None else el.tag))
+    return out
+
+
+def _schema_error(tree: etree._ElementTree, path: str) -> None:
+    errors = schema_errors(tree)
+    if errors:
+        message, line, element = errors[0]
+        raise FormatError(f"does not follow the hmtt schema: {message}", path=path, line=line,
+                          element=element)
 
 
 def _float(el, name, path) -> float:
