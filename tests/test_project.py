@@ -90,3 +90,37 @@ def test_readme_quickstart_has_two_commands_and_ci_runs_the_second():
     ci_lines = [ln.strip() for ln in ci.splitlines()]
     # CI runs the README test command with pip's -q flags added
     assert test_cmd.replace("pip install ", "pip install -q ") in ci_lines, (test_cmd, ci_lines)
+
+
+def _readme_command_lines():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    usage = readme.split("## Usage", 1)[1]
+    for block in re.findall(r"```text\n(.*?)```", usage, re.S):
+        for line in block.splitlines():
+            line = line.split("#", 1)[0].strip()
+            if line.startswith("hmtt-"):
+                yield line
+
+
+def test_every_command_in_the_readme_exists(capsys):
+    import importlib
+
+    mains = {"hmtt-data": "data", "hmtt-annotate": "annotate", "hmtt-track": "track",
+             "hmtt-eval": "eval"}
+    seen = 0
+    for line in _readme_command_lines():
+        for part in line.split(";"):
+            words = part.split()
+            prog, rest = words[0], words[1:]
+            main = importlib.import_module(f"hmtt.cli.{mains[prog]}").main
+            sub = [w for w in rest[:2] if re.fullmatch(r"[a-z][a-z-]*", w)]
+            # the first one or two lower-case words form the subcommand ("event add")
+            # hmtt-track has no subcommands; the others must name an existing one
+            for n in ((2, 1, 0) if prog == "hmtt-track" else (2, 1)):
+                if n <= len(sub) and main(sub[:n] + ["--help"]) == 0:
+                    break
+            else:
+                pytest.fail(f"README command does not exist: {part.strip()}")
+            seen += 1
+    capsys.readouterr()
+    assert seen >= 20
