@@ -432,7 +432,7 @@ def _config_file(tracker: SuiteTracker, folder: Path) -> Path | None:
 
 def _run_pair(seq_entry: SuiteSequence, sequence: Sequence, gt: Annotation,
               tracker: SuiteTracker, suite: Suite, folder: Path, *, quiet: bool,
-              recordings: bool) -> Row:
+              recordings: bool, figures: bool = True) -> Row:
     """Run one tracker on one sequence and score it with :func:`evaluate_run`."""
     from hmtt.cli.eval import _with_sequence
     from hmtt.cli.eval_run import _class_colours, _flat_params, evaluate_run
@@ -478,7 +478,7 @@ def _run_pair(seq_entry: SuiteSequence, sequence: Sequence, gt: Annotation,
         parameters={"tracker": tracker.tracker, "benchmark.entry": tracker.name, **params},
         inputs={"sequence": seq_entry.spec, "ground truth": seq_entry.gt,
                 "regions": seq_entry.regions, "config": cfg_path},
-        config=suite.evaluation, quiet=True, recording=recordings,
+        config=suite.evaluation, quiet=True, recording=recordings, figures=figures,
         timings={"track": track_seconds})
     # the table is read back from the file the run wrote: the two always agree
     metrics = json.loads((folder / "metrics.json").read_text("utf-8"))
@@ -552,7 +552,7 @@ def run_benchmark(suite: Suite, out_dir: str | os.PathLike[str], *, quiet: bool 
         Reuse runs already finished in ``out_dir`` (their ``benchmark.json`` and
         ``metrics.json``) instead of running them again.
     figures : bool
-        Bar charts in the reports.
+        Figures in the run reports and bar charts in the comparisons.
     command : str
         The command line, recorded in the outputs.
     log : callable, optional
@@ -600,7 +600,7 @@ def run_benchmark(suite: Suite, out_dir: str | os.PathLike[str], *, quiet: bool 
             if row is None:
                 try:
                     row = _run_pair(s, state[0], state[1], t, suite, folder, quiet=quiet,
-                                    recordings=recordings)
+                                    recordings=recordings, figures=figures)
                 except Exception as exc:  # recorded as an error row; the benchmark goes on
                     row = Row(s.name, t.name, t.display, t.tracker, "error", folder=str(folder),
                               message=f"{type(exc).__name__}: {exc}")
