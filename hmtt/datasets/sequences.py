@@ -775,41 +775,29 @@ class MOTDetections:
 
 
 def read_mot_detections(path: str | os.PathLike[str]) -> MOTDetections:
-    """Parse a MOTChallenge ``det.txt`` (``frame,id,x,y,w,h,conf[,x,y,z]``, id usually -1).
+    """Parse a MOTChallenge ``det.txt`` (``frame,id,x,y,w,h,conf[,x,y,z]``, id usually -1),
+    with the MOTChallenge text reader of :mod:`hmtt.datasets.formats.mot` (same size bound,
+    encoding and number checks; ids may repeat, as detections have none).
 
     Raises
     ------
     FormatError
-        With the file and the 1-based line of the first bad row.
+        With the file, the 1-based line and the column of the first bad row.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(f"cannot read detections ({exc})", path=str(path)) from exc
+    from hmtt.datasets.formats import mot  # sibling module, loaded on use
+
+    p = str(path)
     frames, boxes, scores = [], [], []
-    for lineno, line in enumerate(text.splitlines(), 1):
-        line = line.strip()
-        if not line:
-            continue
-        cols = [c.strip() for c in re.split(r"[,\s]+", line) if c.strip()]
-        if len(cols) < 7:
-            raise FormatError(f"expected at least 7 comma-separated columns "
-                              f"(frame,id,x,y,w,h,conf), got {len(cols)}", path=str(path),
-                              line=lineno)
-        try:
-            fnum = float(cols[0])
-            vals = [float(c) for c in cols[2:7]]
-        except ValueError:
-            raise FormatError(f"non-numeric value in {line!r}", path=str(path), line=lineno) from None
-        if not fnum.is_integer() or not all(math.isfinite(v) for v in vals):
-            raise FormatError(f"bad frame number or non-finite value in {line!r}", path=str(path),
-                              line=lineno)
-        if vals[2] < 0 or vals[3] < 0:
-            raise FormatError(f"negative box size in {line!r}", path=str(path), line=lineno)
-        frames.append(int(fnum))
-        boxes.append(vals[:4])
-        scores.append(vals[4])
+    for lineno, toks in mot.iter_rows(mot.read_text(p), p, min_columns=7, max_columns=None,
+                                      layout="frame,id,x,y,w,h,conf"):
+        frame = int(mot.parse_number(toks[0], 1, p, lineno, integer=True))
+        x, y, w, h, conf = (mot.parse_number(toks[i], i + 1, p, lineno) for i in range(2, 7))
+        if w < 0 or h < 0:
+            raise FormatError(f"box size must be non-negative. Got w={toks[4]}, h={toks[5]}.",
+                              path=p, line=lineno, element="column 5" if w < 0 else "column 6")
+        frames.append(frame)
+        boxes.append((x, y, w, h))
+        scores.append(conf)
     return MOTDetections(frames=np.asarray(frames, dtype=np.int64),
                          boxes_xywh=np.asarray(boxes, dtype=np.float64).reshape(-1, 4),
                          scores=np.asarray(scores, dtype=np.float64))

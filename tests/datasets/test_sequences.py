@@ -444,3 +444,24 @@ def test_caviar_video(shared_data):
         assert min(errs, key=errs.get) == k, errs
     streamed = [f.image for f in seq.iter_range(255, 260)]
     np.testing.assert_array_equal(seq[257].image, streamed[2])
+
+
+def test_mot_detections_share_the_mot_text_checks(tmp_path):
+    # det.txt goes through the MOTChallenge text reader: BOM dropped, ids may repeat,
+    # columns named in errors, non-finite values refused
+    p = tmp_path / "det.txt"
+    p.write_bytes("\ufeff1,-1,1,2,3,4,0.5,-1,-1,-1\n1,-1,5,6,7,8,0.25\n".encode())
+    det = read_mot_detections(p)
+    assert det.frames.tolist() == [1, 1] and det.scores.tolist() == [0.5, 0.25]
+    np.testing.assert_array_equal(det.boxes_xywh, [[1, 2, 3, 4], [5, 6, 7, 8]])
+    p.write_text("1,-1,1,2,3,4,0.5\n2,-1,1,2,nan,4,0.5\n")
+    with pytest.raises(FormatError) as ei:
+        read_mot_detections(p)
+    assert (ei.value.line, ei.value.element) == (2, "column 5") and "finite" in str(ei.value)
+    p.write_text("1.5,-1,1,2,3,4,0.5\n")
+    with pytest.raises(FormatError, match="column 1 must be an integer"):
+        read_mot_detections(p)
+    p.write_text("1,-1,1,2,3,-4,0.5\n")
+    with pytest.raises(FormatError, match="non-negative") as ei:
+        read_mot_detections(p)
+    assert ei.value.element == "column 6"

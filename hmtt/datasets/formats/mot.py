@@ -30,7 +30,8 @@ from hmtt.datasets.formats._common import fmt_num, record_box, recordless_target
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
 
-__all__ = ["read", "write", "losses", "to_text", "parse_text", "COLUMN_NAMES"]
+__all__ = ["read", "write", "losses", "to_text", "parse_text", "read_text", "iter_rows",
+           "parse_number", "COLUMN_NAMES"]
 
 COLUMN_NAMES = {
     7: ("confidence",),
@@ -41,7 +42,9 @@ COLUMN_NAMES = {
 _MAX_BYTES = 1 << 30  # 1 GiB: a bound against reading a wrong multi-gigabyte file
 
 
-def _num(tok: str, col: int, path: str, line: int, *, integer: bool = False) -> float:
+def parse_number(tok: str, col: int, path: str, line: int, *, integer: bool = False) -> float:
+    """The number in column ``col`` (1-based) of line ``line``: finite, and integral when
+    ``integer``; :class:`FormatError` naming the file, line and column otherwise."""
     try:
         v = float(tok)
     except ValueError:
@@ -56,38 +59,50 @@ def _num(tok: str, col: int, path: str, line: int, *, integer: bool = False) -> 
     return v
 
 
-def parse_text(text: str, path: str = "<text>", *, first_frame: int = 1,
-               source: Source | None = None) -> Annotation:
-    """Parse MOTChallenge lines (see the module docstring)."""
-    records = []
-    seen: dict[tuple[int, int], int] = {}
-    columns: set[int] = set()
+def iter_rows(text: str, path: str, *, min_columns: int = 6, max_columns: int | None = 10,
+              layout: str = "frame,id,x,y,w,h[,conf,...]"):
+    """``(line number, tokens)`` of every non-blank, non-``#`` line of MOTChallenge-style
+    text (comma separated, or whitespace separated when a line has no comma), with
+    ``min_columns``..``max_columns`` tokens (``max_columns`` None: no upper bound)."""
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line or line.startswith("#"):
             continue
         toks = [t.strip() for t in line.split(",")] if "," in line else line.split()
         n = len(toks)
-        if not 6 <= n <= 10:
-            raise FormatError("expected 6 to 10 comma-separated columns "
-                              f"(frame,id,x,y,w,h[,conf,...]). Got {n}.", path=path, line=lineno)
+        if n < min_columns or (max_columns is not None and n > max_columns):
+            span = (f"at least {min_columns}" if max_columns is None
+                    else f"{min_columns} to {max_columns}")
+            raise FormatError(f"expected {span} comma-separated columns ({layout}). Got {n}.",
+                              path=path, line=lineno)
+        yield lineno, toks
+
+
+def parse_text(text: str, path: str = "<text>", *, first_frame: int = 1,
+               source: Source | None = None) -> Annotation:
+    """Parse MOTChallenge lines (see the module docstring)."""
+    records = []
+    seen: dict[tuple[int, int], int] = {}
+    columns: set[int] = set()
+    for lineno, toks in iter_rows(text, path):
+        n = len(toks)
         columns.add(n)
-        frame = int(_num(toks[0], 1, path, lineno, integer=True))
-        tid = int(_num(toks[1], 2, path, lineno, integer=True))
+        frame = int(parse_number(toks[0], 1, path, lineno, integer=True))
+        tid = int(parse_number(toks[1], 2, path, lineno, integer=True))
         if frame < 1:
             raise FormatError(f"MOTChallenge frames are 1-based. Got frame {toks[0]}.",
                               path=path, line=lineno, element="column 1")
-        x, y, w, h = (_num(toks[i], i + 1, path, lineno) for i in range(2, 6))
+        x, y, w, h = (parse_number(toks[i], i + 1, path, lineno) for i in range(2, 6))
         if w < 0 or h < 0:
             raise FormatError(f"box size must be non-negative. Got w={toks[4]}, h={toks[5]}.",
                               path=path, line=lineno, element="column 5" if w < 0 else "column 6")
         conf = None
         extra = {}
         if n >= 7:
-            conf = _num(toks[6], 7, path, lineno)
+            conf = parse_number(toks[6], 7, path, lineno)
             names = COLUMN_NAMES.get(n, ())
             for i in range(7, n):
-                _num(toks[i], i + 1, path, lineno)
+                parse_number(toks[i], i + 1, path, lineno)
                 if toks[i] != "-1":
                     extra[names[i - 6]] = toks[i]
         number = frame - 1 + first_frame
@@ -116,6 +131,13 @@ def read(path: str | os.PathLike[str], *, first_frame: int = 1) -> Annotation:
         The number given to MOT frame 1 (default 1: keep MOT numbering).
     """
     p = str(path)
+    return parse_text(read_text(p), p, first_frame=first_frame)
+
+
+def read_text(path: str | os.PathLike[str]) -> str:
+    """The text of a MOTChallenge file (gt, results or det): at most 1 GiB, UTF-8 (a BOM
+    is dropped), no NUL byte; :class:`FormatError` naming the file (and line) otherwise."""
+    p = str(path)
     try:
         size = os.path.getsize(p)
         if size > _MAX_BYTES:
@@ -134,7 +156,7 @@ def read(path: str | os.PathLike[str], *, first_frame: int = 1) -> Annotation:
     if "\x00" in text:
         raise FormatError("binary data (NUL byte) in a text file", path=p,
                           line=text.count("\n", 0, text.index("\x00")) + 1)
-    return parse_text(text, p, first_frame=first_frame)
+    return text
 
 
 def _columns(ann: Annotation) -> int:
