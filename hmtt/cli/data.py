@@ -107,6 +107,13 @@ def _write_scene(scene, out: Path, quiet: bool) -> None:
     synth.write_scene(scene, out, quiet=quiet)
 
 
+def _scene_summary(scenario: str, seed: int, out: Path, scene) -> dict:
+    """What ``synth --json`` (and ``demo --json``) print about a written scene."""
+    return {"scenario": scenario, "seed": seed, "out": str(out),
+            "frames_dir": str(out / "frames"), "ground_truth": str(out / "gt.xml"),
+            **scene.info_dict()}
+
+
 # ---------------------------------------------------------------------- synth
 def cmd_synth(args: argparse.Namespace) -> int:
     scenarios = _scenarios()
@@ -116,9 +123,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
     out = Path(args.out)
     scene = _generate(args, args.scenario)
     _write_scene(scene, out, args.quiet)
-    summary = {"scenario": args.scenario, "seed": args.seed, "out": str(out),
-               "frames_dir": str(out / "frames"), "ground_truth": str(out / "gt.xml"),
-               **scene.info_dict()}
+    summary = _scene_summary(args.scenario, args.seed, out, scene)
     if args.json:
         print_json(summary)
     elif not args.quiet:
@@ -227,10 +232,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
         images.append(drawn)
     sheet_path = out / "contact_sheet.png"
     preview.write_png(sheet_path, preview.contact_sheet(images))  # titles carry the numbers
-    summary = {"scenario": DEMO_SCENARIO, "seed": args.seed, "out": str(out),
-               "frames_dir": str(out / "frames"), "ground_truth": str(out / "gt.xml"),
+    summary = {**_scene_summary(DEMO_SCENARIO, args.seed, out, scene),
                "previews": [str(previews_dir / f"frame_{n:06d}.png") for n in numbers],
-               "contact_sheet": str(sheet_path), **scene.info_dict()}
+               "contact_sheet": str(sheet_path)}
     if args.json:
         print_json(summary)
     elif not args.quiet:
