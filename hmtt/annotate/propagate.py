@@ -54,7 +54,7 @@ class PropagationConfig:
     colour_bins: int = 16  # histogram bins per RGB channel (colour_bins³ bins)
     max_iterations: int = 20  # mean-shift iterations per frame (§5.5.6)
     epsilon: float = 0.5  # mean-shift convergence: stop when the centre moves less, pixels
-    tracker: str = "meanshift"  # name in TRACKERS
+    tracker: str = "appearance"  # name in TRACKERS: appearance (§5.5.4-5.5.6) or meanshift
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_confidence <= 1.0:
@@ -156,8 +156,83 @@ class MeanShiftTracker:
         return e, conf
 
 
-TRACKERS = {"meanshift": MeanShiftTracker}
-"""Propagation trackers by name (the full hmtt tracker registers here when it lands)."""
+class AppearanceTracker:
+    """hmtt's own appearance-based tracker (§5.5.4–§5.5.6) as a propagation tracker.
+
+    On the keyframe it ranks the 49 colour features by the variance ratio of the target
+    against its local background ring and keeps the best M + N in a model pool (§5.5.5); per
+    frame it runs the bank of mean-shift procedures, one per pool feature, with the models
+    bin-weighted against the keyframe's local background (eqs. 5.45–5.49), fuses the runs
+    robustly (§5.5.6.6) and updates the models only when the fused estimate passes the
+    appearance gate. The confidence is the mean Bhattacharyya coefficient of the pool models
+    at the fused position.
+    """
+
+    def __init__(self, config: PropagationConfig | None = None) -> None:
+        from hmtt.highlevel.appearance import AppearanceConfig
+        from hmtt.highlevel.meanshift import MeanShiftConfig
+
+        self.cfg = config or PropagationConfig()
+        self.appearance = AppearanceConfig()
+        self.meanshift = MeanShiftConfig(epsilon=self.cfg.epsilon,
+                                         max_iterations=self.cfg.max_iterations)
+        self.region: Ellipse | None = None
+        self.pool = None
+        self._bin_weights: dict[int, np.ndarray] = {}
+
+    def start(self, image: np.ndarray, region: Ellipse) -> None:
+        from hmtt.highlevel.appearance import ModelPool, variance_ratio
+        from hmtt.highlevel.meanshift import bin_weights
+        from hmtt.highlevel.target_model import ring_histograms, target_histograms
+
+        hists = target_histograms(image, region, cfg=self.appearance)
+        if hists.sum() == 0:
+            raise AnnotationError("the keyframe region lies outside the image: nothing to track.")
+        ring = ring_histograms(image, region, cfg=self.appearance)
+        self.pool = ModelPool(self.appearance)
+        self.pool.select(variance_ratio(hists, ring, (), self.appearance.llr_floor))
+        self.pool.update({f: hists[f] for f in self.pool.features})
+        self._bin_weights = {f: bin_weights(ring[f], self.meanshift.max_exclusion_background)
+                             for f in self.pool.features}
+        self.region = region
+
+    def step(self, image: np.ndarray) -> tuple[Ellipse, float]:
+        from hmtt.highlevel.appearance import bhattacharyya, feature_bins
+        from hmtt.highlevel.meanshift import basin, fuse_positions, mean_shift, weighted_model
+        from hmtt.highlevel.target_model import target_histograms
+
+        if self.region is None or self.pool is None:
+            raise AnnotationError("AppearanceTracker.step before start.")
+        e = self.region
+        h, w = image.shape[:2]
+        x0, y0, x1, y1 = basin(e, w, h, self.meanshift.basin_margin)
+        if x1 <= x0 or y1 <= y0:
+            return e, 0.0
+        feats = [f for f in self.pool.features if f in self.pool.models]
+        bins = feature_bins(image[y0:y1, x0:x1], self.appearance.n_bins, feats)
+        runs, gates = [], []
+        for k, f in enumerate(feats):
+            model = weighted_model(self.pool.histogram(f), self._bin_weights.get(f, 1.0))
+            runs.append(mean_shift(bins[k], model, e, origin=(x0, y0),
+                                   n_bins=self.appearance.n_bins, cfg=self.meanshift))
+            mu, sigma, _ = self.pool.similarity_stats(f)
+            gates.append((mu, sigma))
+        pos, keep = fuse_positions(runs, gates, self.meanshift)
+        if pos is None:
+            pos = (float(np.mean([r.cx for r in runs])), float(np.mean([r.cy for r in runs])))
+        e = Ellipse(pos[0], pos[1], e.major, e.minor, e.angle)
+        hists = target_histograms(image, e, features=feats, cfg=self.appearance)
+        rho = [float(bhattacharyya(self.pool.histogram(f), hists[k])) for k, f in enumerate(feats)]
+        conf = float(np.mean(rho)) if rho else 0.0
+        if keep and conf >= self.cfg.min_confidence:
+            self.pool.update({f: hists[k] for k, f in enumerate(feats)})
+        self.region = e
+        return e, conf
+
+
+TRACKERS = {"appearance": AppearanceTracker, "meanshift": MeanShiftTracker}
+"""Propagation trackers by name: ``appearance`` (hmtt's §5.5 appearance tracker, default)
+and ``meanshift`` (a single RGB-histogram mean-shift)."""
 
 
 def make_tracker(config: PropagationConfig) -> RegionTracker:

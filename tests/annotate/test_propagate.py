@@ -90,3 +90,28 @@ def test_errors():
         PropagationConfig(min_confidence=2)
     with pytest.raises(AnnotationError, match="before start"):
         MeanShiftTracker().step(np.zeros((4, 4, 3), np.uint8))
+
+
+def test_appearance_tracker_follows_a_moving_target():
+    from hmtt.annotate.propagate import AppearanceTracker
+
+    rng = np.random.default_rng(5)
+
+    def frame(cx):
+        img = np.empty((80, 120, 3), np.uint8)
+        img[:] = (40, 60, 160)
+        img = np.clip(img + rng.normal(0, 6, img.shape), 0, 255).astype(np.uint8)
+        ys, xs = np.mgrid[0:80, 0:120]
+        e = Ellipse(cx, 40.0, 30.0, 14.0, np.pi / 2)
+        img[e.contains(xs, ys) & (ys < 40)] = (200, 40, 40)
+        img[e.contains(xs, ys) & (ys >= 40)] = (230, 200, 60)
+        return img
+
+    trk = AppearanceTracker()
+    trk.start(frame(30.0), Ellipse(30.0, 40.0, 30.0, 14.0, np.pi / 2))
+    for k in range(1, 11):
+        e, conf = trk.step(frame(30.0 + 3 * k))
+        assert abs(e.cx - (30.0 + 3 * k)) < 1.5 and abs(e.cy - 40.0) < 1.5
+        assert conf > 0.8
+    with pytest.raises(AnnotationError, match="before start"):
+        AppearanceTracker().step(frame(10.0))
