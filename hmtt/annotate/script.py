@@ -495,13 +495,21 @@ def _run_interpolate(ann: Annotation, v: dict, ctx: EditContext) -> Annotation:
     return out
 
 
+def _propagation_tracker(text: str) -> str:
+    from hmtt.annotate.propagate import TRACKERS
+
+    if text not in TRACKERS:
+        raise AnnotationError(f"unknown propagation tracker {text!r}; valid: {', '.join(TRACKERS)}")
+    return text
+
+
 def _run_propagate(ann: Annotation, v: dict, ctx: EditContext) -> Annotation:
     from hmtt.annotate.propagate import PropagationConfig, propagate
 
     if ctx.sequence is None:
         raise AnnotationError("propagate needs the sequence's frames (none available here).")
     seq = ctx.sequence(v["sequence"])
-    cfg = PropagationConfig(min_confidence=v["min_confidence"])
+    cfg = PropagationConfig(min_confidence=v["min_confidence"], tracker=v["tracker"])
     report: list = []
     out = propagate(ann, seq, v["id"], v["frame"], v["count"], kind=v["kind"],
                     backward=v["backward"], config=cfg, quiet=ctx.quiet, report=report)
@@ -669,14 +677,18 @@ def _specs() -> dict[str, CommandSpec]:
            Arg("max-gap", "do not fill gaps longer than this many frames (default: no limit)",
                _positive_int, option=True, metavar="N"), _KIND),
           _run_interpolate, example="interpolate 3 --frames 100-200 --easing smooth"),
-        S("propagate", "track a target from its record at FRAME for COUNT frames with the "
-          "mean-shift colour tracker, stopping when confidence drops (records marked tracker)",
+        S("propagate", "track a target from its record at FRAME for COUNT frames with hmtt's "
+          "appearance tracker (§5.5.4-5.5.6), stopping when confidence drops (records marked "
+          "tracker)",
           (_ID, _FRAME, Arg("count", "number of frames", _positive_int, metavar="COUNT"),
            Arg("backward", "track towards earlier frames", flag=True),
            Arg("min-confidence", "stop below this confidence (default 0.75)", _unit_float,
                option=True, default=0.75, metavar="C"),
            Arg("sequence", "the sequence's frames (default: the one recorded by init)",
-               option=True, metavar="SEQUENCE"), _KIND),
+               option=True, metavar="SEQUENCE"),
+           Arg("tracker", "appearance (default: feature selection + mean-shift bank) or "
+               "meanshift (one RGB histogram)", _propagation_tracker, option=True,
+               default="appearance", metavar="NAME"), _KIND),
           _run_propagate, example="propagate 3 120 25"),
     ]
     return {s.name: s for s in specs}
