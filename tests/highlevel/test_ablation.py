@@ -1,0 +1,104 @@
+"""The Table 6.7 ablation switches of HighLevelConfig each change ABT on a constructed case.
+
+The case: a learnt target (an upright ellipse, red top over blue bottom) on a grey
+background; in the next frame it has moved right, and a red distracter patch (the target's
+top colour, not moving: no foreground) lies to its left. ABT starts at the previous
+position.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hmtt.geometry import Ellipse
+from hmtt.highlevel.appearance import ModelPool
+from hmtt.highlevel.config import HighLevelConfig
+from hmtt.highlevel.target_model import target_histograms
+from hmtt.highlevel.tracker import HighLevelTracker, Mode, _HLT
+
+W, H = 160, 120
+TRUE_X, COPY_X = 77.0, 62.0  # the target's new centre, the look-alike's centre
+GREY, RED, BLUE = (128, 128, 128), (200, 30, 30), (30, 30, 200)
+
+
+def _person(img, fg, e):
+    ys, xs = np.mgrid[0:H, 0:W]
+    inside = e.contains(xs, ys)
+    img[inside & (ys < e.cy)] = RED
+    img[inside & (ys >= e.cy)] = BLUE
+    if fg is not None:
+        fg |= inside
+
+
+def _case(background_has_red: bool = False, copy: bool = False):
+    e0 = Ellipse(70.0, 60.0, 50, 20, np.pi / 2)
+    first = np.full((H, W, 3), GREY, np.uint8)
+    _person(first, None, e0)
+    e1 = Ellipse(TRUE_X, 60.0, 50, 20, np.pi / 2)
+    frame = np.full((H, W, 3), GREY, np.uint8)
+    fg = np.zeros((H, W), bool)
+    if copy:  # a motionless look-alike (no foreground) to the left of the start
+        _person(frame, None, Ellipse(COPY_X, 60.0, 50, 20, np.pi / 2))
+    else:  # a motionless patch of the target's top colour
+        frame[36:60, 56:66] = RED
+    _person(frame, fg, e1)
+    bg = np.full((H, W, 3), GREY, np.uint8)
+    if background_has_red:
+        bg[30:62, 52:88] = RED  # the learnt background is red where the target was: red bins weigh less
+    return e0, first, frame, fg, bg
+
+
+def _abt(cfg: HighLevelConfig, *, background_has_red=False, copy=False, n_learn=3):
+    e0, first, frame, fg, bg = _case(background_has_red, copy)
+    t = HighLevelTracker(cfg)
+    t._roi = np.ones((H, W), bool)
+    t._roi_border = t._roi
+    h = _HLT(1, False, e0, e0.bounding_box(), 0, pool=ModelPool(cfg.appearance))
+    hists = target_histograms(first, e0, cfg=cfg.appearance)
+    ratios = np.linspace(1.0, 0.0, hists.shape[0])  # a fixed ranking: features 0..5 in the pool
+    h.pool.select(ratios)
+    for _ in range(n_learn):  # identical updates: self-similarity distance 0
+        h.pool.update({f: hists[f] for f in h.pool.features})
+    t._hlts[1] = h
+    t._frame = 1
+    n_before = {f: m.n_updates for f, m in h.pool.models.items()}
+    t._appearance_track(h, frame, fg, bg)
+    return h, n_before
+
+
+def test_abt_tracks_the_moving_target_with_all_cues():
+    h, _ = _abt(HighLevelConfig())
+    assert h.mode == Mode.ABT and h.tracked
+    assert h.ellipse.cx == pytest.approx(TRUE_X, abs=1.5)
+    assert h.ellipse.cy == pytest.approx(60.0, abs=1.5)
+
+
+def test_motion_cues_switch_changes_the_estimate():
+    with_cues, _ = _abt(HighLevelConfig(), copy=True)
+    without, _ = _abt(HighLevelConfig(motion_cues=False), copy=True)
+    # the foreground weighting pulls the estimate to the moving target, away from the
+    # motionless look-alike; without it the estimate stays between the two
+    assert with_cues.ellipse.cx == pytest.approx(TRUE_X, abs=1.5)
+    assert without.ellipse.cx < with_cues.ellipse.cx - 3.0
+
+
+def test_bin_weighting_switch_changes_the_estimate():
+    # motion cues off to isolate the bin weighting; the learnt background is red under the
+    # start position, so red bins are weighted down (eqs. 5.45-5.49) and the blue bottom
+    # leads the mean-shift: a different estimate from the unweighted model
+    weighted, _ = _abt(HighLevelConfig(motion_cues=False), background_has_red=True)
+    plain, _ = _abt(HighLevelConfig(motion_cues=False, bin_weighting=False),
+                    background_has_red=True)
+    assert plain.ellipse.cx == pytest.approx(TRUE_X, abs=1.5)
+    d = np.hypot(weighted.ellipse.cx - plain.ellipse.cx, weighted.ellipse.cy - plain.ellipse.cy)
+    assert d > 1.0
+    assert weighted.ellipse.cy > plain.ellipse.cy + 1.0  # towards the blue bottom
+
+
+def test_abt_updating_switch_changes_the_models():
+    on, before_on = _abt(HighLevelConfig())
+    off, before_off = _abt(HighLevelConfig(abt_updating=False))
+    assert on.updating and not off.updating
+    assert any(m.n_updates > before_on[f] for f, m in on.pool.models.items())
+    assert all(m.n_updates == before_off[f] for f, m in off.pool.models.items())
