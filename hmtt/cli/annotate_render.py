@@ -7,7 +7,8 @@ import math
 from pathlib import Path
 
 from hmtt.cli._common import EXIT_OK, add_common, print_json
-from hmtt.errors import SequenceError
+from hmtt.annotations import Kind
+from hmtt.errors import AnnotationError, SequenceError
 
 __all__ = ["register", "parse_frames", "render"]
 
@@ -69,24 +70,32 @@ def register(subparsers) -> None:
     p.add_argument("--cols", type=_positive, default=None, metavar="N",
                    help="contact-sheet columns (default: about square)")
     p.add_argument("--no-events", action="store_true", help="do not list the frame's events")
+    p.add_argument("--strip", type=int, action="append", default=[], metavar="ID",
+                   help="also write DIR/strip_tID.png, the target's crops over the frames "
+                        "(repeatable)")
     add_common(p)
     p.set_defaults(func=_run)
 
 
 def render(ann, seq, first: int | None, last: int | None, out: Path, *, sheet: bool = False,
-           cols: int | None = None, events: bool = True, quiet: bool = False) -> dict:
+           cols: int | None = None, events: bool = True, quiet: bool = False,
+           strips: tuple[int, ...] = ()) -> dict:
     """Render frames ``first..last`` (dataset numbers, inclusive) of ``seq`` with ``ann``
     drawn; returns the summary printed by ``--json``."""
     from hmtt._progress import progress
-    from hmtt.reports.preview import active_events, contact_sheet, draw_annotations, write_png
+    from hmtt.reports.preview import (active_events, contact_sheet, crop_strip,
+                                      draw_annotations, write_png)
 
     lo = seq.first_frame if first is None else first
     hi = seq.last_frame if last is None else last
     if lo < seq.first_frame or hi > seq.last_frame:
         raise SequenceError(f"{seq.name}: frames {lo}:{hi} outside the sequence "
                             f"({seq.first_frame}:{seq.last_frame})")
+    for tid in strips:
+        ann.target(tid)  # an unknown id fails before any work
     out.mkdir(parents=True, exist_ok=True)
     files, tiles, names = [], [], []
+    strip_crops: dict[int, list] = {tid: [] for tid in strips}
     numbers = list(range(lo, hi + 1))
     pick = set(numbers)
     if len(numbers) > MAX_SHEET:
@@ -103,6 +112,10 @@ def render(ann, seq, first: int | None, last: int | None, out: Path, *, sheet: b
         if sheet and number in pick:
             tiles.append(img)
             names.append(str(number))
+        for tid in strips:
+            rec = next((r for r in ann.records_at(number, Kind.SINGLE) if r.target_id == tid), None)
+            if rec is not None and number in pick:
+                strip_crops[tid].append((img, rec.region_box(), str(number)))
     sheet_path = None
     if sheet and tiles:
         width = tiles[0].shape[1]
@@ -110,8 +123,16 @@ def render(ann, seq, first: int | None, last: int | None, out: Path, *, sheet: b
         ncols = cols if cols is not None else int(math.ceil(math.sqrt(len(tiles))))
         sheet_path = out / "sheet.png"
         write_png(sheet_path, contact_sheet(tiles, ncols, cell_width=cell))
+    strip_paths = {}
+    for tid, crops in strip_crops.items():
+        if not crops:
+            raise AnnotationError(f"target {tid} has no record in frames {lo}:{hi}: no strip.")
+        path = out / f"strip_t{tid}.png"
+        write_png(path, crop_strip([c[0] for c in crops], [c[1] for c in crops],
+                                   labels=[c[2] for c in crops]))
+        strip_paths[str(tid)] = str(path)
     return {"frames": len(files), "first": lo, "last": hi, "out": str(out),
-            "sheet": None if sheet_path is None else str(sheet_path)}
+            "sheet": None if sheet_path is None else str(sheet_path), "strips": strip_paths}
 
 
 def _run(args) -> int:
@@ -122,7 +143,7 @@ def _run(args) -> int:
     seq = open_sequence(args.sequence)
     summary = render(ann, seq, args.frames[0], args.frames[1], Path(args.out),
                      sheet=args.sheet, cols=args.cols, events=not args.no_events,
-                     quiet=args.quiet)
+                     quiet=args.quiet, strips=tuple(args.strip))
     if args.json:
         print_json(summary)
     elif not args.quiet:

@@ -28,8 +28,8 @@ from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Event, Kind, TargetRecord
 from hmtt.reports.recording import id_colour
 
-__all__ = ["draw_annotations", "contact_sheet", "write_png", "event_text", "active_events",
-           "hatch_polygon", "id_colour"]
+__all__ = ["crop_strip", "draw_annotations", "contact_sheet", "write_png", "event_text",
+           "active_events", "hatch_polygon", "id_colour"]
 
 _SHIFT = 4
 _ONE = 1 << _SHIFT
@@ -277,6 +277,53 @@ def contact_sheet(images: Sequence[np.ndarray], cols: int | None = None, *,
             tile = sheet[y:y + h, x:x + w]
             _label(tile, str(labels[i]), 2, 2 + 20 * h / 288.0, (255, 255, 255), scale, 1)
     return sheet
+
+
+def crop_strip(images: Sequence[np.ndarray], boxes: Sequence, *, labels: Sequence[str] | None = None,
+               height: int = 120, margin: float = 0.2, cols: int = 12) -> np.ndarray:
+    """A per-target strip: the target's crop from each image, side by side.
+
+    Parameters
+    ----------
+    images : sequence of (H, W, 3) uint8 RGB frames (usually with the annotations drawn)
+    boxes : sequence of :class:`~hmtt.geometry.Box`, the target's box in each image
+    labels : a caption per crop (e.g. the frame number)
+    height : every crop is resized to this height, keeping its aspect ratio, then padded to
+        the widest crop
+    margin : context around the box, as a share of its size
+    cols : crops per row
+
+    Returns
+    -------
+    (H', W', 3) uint8 sheet of crops (a crop whose box misses the image is left blank).
+    """
+    if not len(images):
+        raise ValueError("crop_strip needs at least one image. Got 0.")
+    if len(boxes) != len(images):
+        raise ValueError(f"crop_strip needs one box per image ({len(images)}). Got {len(boxes)}.")
+    if height < 8 or margin < 0 or cols < 1:
+        raise ValueError(f"need height >= 8, margin >= 0, cols >= 1. Got {height}, {margin}, {cols}.")
+    crops = []
+    for i, (im, b) in enumerate(zip(images, boxes)):
+        im = _check_image(im, f"images[{i}]")
+        H, W = im.shape[:2]
+        mx, my = margin * b.w, margin * b.h
+        x0, y0 = max(int(math.floor(b.x - mx)), 0), max(int(math.floor(b.y - my)), 0)
+        x1, y1 = min(int(math.ceil(b.x + b.w + mx)), W), min(int(math.ceil(b.y + b.h + my)), H)
+        if x1 - x0 < 1 or y1 - y0 < 1:
+            crops.append(np.zeros((height, max(height // 2, 1), 3), np.uint8))
+            continue
+        c = im[y0:y1, x0:x1]
+        w = max(int(round(c.shape[1] * height / c.shape[0])), 1)
+        crops.append(cv2.resize(c, (w, height), interpolation=cv2.INTER_AREA))
+    width = max(c.shape[1] for c in crops)
+    padded = []
+    for c in crops:
+        tile = np.full((height, width, 3), 32, np.uint8)
+        off = (width - c.shape[1]) // 2
+        tile[:, off:off + c.shape[1]] = c
+        padded.append(tile)
+    return contact_sheet(padded, min(cols, len(padded)), labels=labels)
 
 
 def write_png(path: str | os.PathLike[str], image_rgb: np.ndarray) -> None:

@@ -187,4 +187,37 @@ def test_render_cli_json(tmp_path, capsys):
                  str(tmp_path / "o"), "--json", "--quiet"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary == {"frames": 2, "first": 0, "last": 1, "out": str(tmp_path / "o"),
-                       "sheet": None}
+                       "sheet": None, "strips": {}}
+
+
+def test_crop_strip_pixels():
+    from hmtt.geometry import Box
+    from hmtt.reports.preview import crop_strip
+
+    img = np.zeros((100, 100, 3), np.uint8)
+    img[20:60, 30:50] = (255, 0, 0)  # a red 20x40 target
+    strip = crop_strip([img, img], [Box(30, 20, 20, 40)] * 2, height=40, margin=0.0, cols=2)
+    # two 20x40 crops with a 4-pixel gap around them: all red inside each tile
+    assert strip.shape == (40 + 8, 2 * 20 + 12, 3)
+    tile = strip[4:44, 4:24]
+    assert (tile == (255, 0, 0)).all()
+    assert (strip[:4] == 32).all()  # the gap keeps the background colour
+    with pytest.raises(ValueError, match="one box per image"):
+        crop_strip([img], [])
+
+
+def test_render_strip_cli(tmp_path):
+    from hmtt.cli.annotate import main
+    from hmtt.datasets.formats import save_annotation
+    from hmtt.datasets.synth import generate
+
+    scene = generate("groups", seed=0, n_frames=40)
+    gt = tmp_path / "gt.xml"
+    save_annotation(scene.ground_truth(), gt, "hmtt")
+    out = tmp_path / "r"
+    tid = scene.ground_truth().records_at(30)[0].target_id
+    assert main(["render", str(gt), "--sequence", "synth:groups:0:384x288:40", "--frames",
+                 "25:35", "--out", str(out), "--strip", str(tid), "-q"]) == 0
+    assert (out / f"strip_t{tid}.png").is_file()
+    assert main(["render", str(gt), "--sequence", "synth:groups:0:384x288:40", "--frames",
+                 "25:35", "--out", str(out), "--strip", "999", "-q"]) == 1
