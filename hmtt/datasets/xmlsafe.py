@@ -197,7 +197,7 @@ def parse_xml(source: str | os.PathLike[str] | bytes, *, name: str | None = None
     else:
         data = read_bounded(source, limit)
     _reject_declarations(data, label)
-    if not data.strip():
+    if not data or data.isspace():  # isspace stops at the first other byte; strip() copies
         raise FormatError("empty document (no XML root element)", path=label, line=1)
     parser = make_parser()
     try:
