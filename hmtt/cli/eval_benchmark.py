@@ -781,7 +781,8 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
         trackers=[(t.name, t.display, t.tracker) for t in suite.trackers],
         rows=[r.to_json() for r in result.rows], skipped=result.skipped, best=best,
         summary_text=wl["text"], sequence_reports=seq_reports,
-        evaluation=_plain_config(suite.evaluation))
+        evaluation=_plain_config(suite.evaluation),
+        versus={seq: d["versus"] for seq, d in wl["sequences"].items()})
     write_benchmark_report(files["report.html"], report, figures=figures)
     result.files = files
 

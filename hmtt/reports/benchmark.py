@@ -40,6 +40,8 @@ class BenchmarkReport:
     summary_text : sentences "where the reference wins and loses"
     sequence_reports : ``{sequence: relative path of its hmtt-eval compare report}``
     evaluation : the evaluation settings
+    versus : ``{sequence: {other tracker: {"better"|"equal"|"worse": [metric keys]}}}`` —
+        the reference against each other tracker
     """
 
     title: str
@@ -55,6 +57,7 @@ class BenchmarkReport:
     summary_text: Sequence[str] = ()
     sequence_reports: Mapping[str, str] = field(default_factory=dict)
     evaluation: Mapping[str, object] = field(default_factory=dict)
+    versus: Mapping[str, Mapping[str, Mapping[str, Sequence[str]]]] = field(default_factory=dict)
 
 
 _CSS = """
@@ -91,6 +94,15 @@ def _fmt(v: object) -> str:
             return "—"
         return f"{v:.4f}" if abs(v) < 100 else f"{v:.1f}"
     return str(v)
+
+
+_DECIMALS = {"fps": 1, "position_error": 2}  # display precision per metric (default 4)
+
+
+def _cell(key: str, v: object) -> str:
+    if isinstance(v, float) and math.isfinite(v) and key in _DECIMALS:
+        return f"{v:.{_DECIMALS[key]}f}"
+    return _fmt(v)
 
 
 def _e(v: object) -> str:
@@ -163,7 +175,7 @@ def render_benchmark_report(data: BenchmarkReport, *, figures: bool = True) -> s
                 b = best.get(key)
                 is_best = b is not None and name in b.get("trackers", ())
                 td = "<td class=\"best\">" if is_best else "<td>"
-                w(f"{td}{_e(_fmt(r.get(key)))}</td>")
+                w(f"{td}{_e(_cell(key, r.get(key)))}</td>")
             w(f"<td>{_e(_fmt(r.get('frames')))}</td></tr>\n")
         w("</table>\n")
 
@@ -177,6 +189,28 @@ def render_benchmark_report(data: BenchmarkReport, *, figures: bool = True) -> s
         w("</ul>\n")
     else:
         w(f"<p class=\"note\">The reference tracker {_e(data.reference)} has no scored run.</p>\n")
+    if data.versus:
+        label = {m[0]: m[1] for m in metrics}
+        seqs = [s for s, _, _ in data.sequences if s in data.versus]
+        others = list(dict.fromkeys(o for s in seqs for o in data.versus[s]))
+        w(f"<h3>{_e(data.reference)} against each other tracker</h3>\n<table>\n"
+          "<tr><th class=\"l\">other tracker</th>")
+        for s in seqs:
+            w(f"<th class=\"l\">{_e(s)}</th>")
+        w("</tr>\n")
+        for o in others:
+            w(f"<tr><td class=\"l\">{_e(o)}</td>")
+            for s in seqs:
+                d = data.versus[s].get(o)
+                if d is None:
+                    w("<td class=\"l\">—</td>")
+                    continue
+                parts = [f"{word}: {', '.join(label.get(k, k) for k in d.get(word, ()))}"
+                         for word in ("better", "equal", "worse") if d.get(word)]
+                w(f"<td class=\"l\">{'<br>'.join(_e(p) for p in parts) or '—'}</td>")
+            w("</tr>\n")
+        w(f"</table>\n<p class=\"note\">Metrics where {_e(data.reference)} is better than, "
+          "equal to, or worse than the other tracker on each sequence.</p>\n")
 
     w("<h2 id=\"errors\">Failed runs</h2>\n")
     errs = [r for r in data.rows if r.get("status") != "ok"]

@@ -225,6 +225,13 @@ def test_best_and_wins_in_the_outputs(bench):
     assert all(t.startswith(f"{s}: hmtt-short ") for t, s in zip(text, ("folder", "groups60")))
     page = (bench["out"] / "report.html").read_text("utf-8")
     assert "Where hmtt-short wins and loses" in page
+    assert "hmtt-short against each other tracker" in page
+    versus = doc["wins_and_losses"]["sequences"]["groups60"]["versus"]
+    assert set(versus) == {"baseline", "pf", "llt-short"}
+    for other, d in versus.items():  # every metric both have is in exactly one list
+        both = [m.key for m in METRICS if _rows(doc)[("groups60", other)][m.key] is not None
+                and _rows(doc)[("groups60", "hmtt-short")][m.key] is not None]
+        assert sorted(d["better"] + d["equal"] + d["worse"]) == sorted(both)
     for t in text:
         assert t.replace("'", "&#x27;") in page
 
