@@ -237,8 +237,9 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     for frame in progress(sequence, total=len(sequence), desc=f"hmtt {sequence.name}", quiet=quiet):
         n += 1
         d = det.update(frame)
-        refuse = hlt.validation(d.observations, sequence.width, sequence.height)
-        lr = llt.update(d.observations, frame=frame.number, not_validated=refuse)
+        obs = hlt.merge_observations(d.observations, sequence.width, sequence.height)
+        refuse = hlt.validation(obs, sequence.width, sequence.height)
+        lr = llt.update(obs, frame=frame.number, not_validated=refuse)
         if det.model is not bg_model:
             bg_model = det.model
             bg_image = np.clip(bg_model.mean + 0.5, 0, 255).astype(np.uint8)

@@ -26,8 +26,9 @@ SEQUENCE is an image folder, a video file, a MOTChallenge folder, a folder writt
 
 Writes OUT/tracks.txt (MOTChallenge results; the sequence's first frame is frame 1, so
 CAVIAR frame 0 is written as 1) and OUT/tracks.xml (hmtt XML in the sequence's own frame
-numbers; for trackers with low-level tracks these are included as targets marked
-level=llt, which tracks.txt leaves out). With --save-maps, also the per-pixel class maps
+numbers, with the tracker's groups and its event stream: entering, exiting, appearing,
+grouping, grouped, group, splitting, dissolving, occluded ...; for trackers with low-level
+tracks these are included as targets marked level=llt, which tracks.txt leaves out). With --save-maps, also the per-pixel class maps
 as PNG (Fig. 5.15a colours: foreground magenta, shadow green, highlight red, dark
 foreground yellow, light foreground orange, intensity foreground lilac, intensity
 background cyan, unmodelled dark blue, unmodelled and moving white).
@@ -47,10 +48,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("sequence", metavar="SEQUENCE", help="sequence to track (see above)")
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
                    help="output folder for tracks.txt and tracks.xml")
-    p.add_argument("--tracker", "--stage", dest="tracker", default="llt", metavar="NAME",
-                   help="tracker to run (default llt; see the list above)")
+    p.add_argument("--tracker", "--stage", dest="tracker", default="hmtt", metavar="NAME",
+                   help="tracker to run (default hmtt, the full hierarchical tracker; see the "
+                        "list above)")
     p.add_argument("--config", type=Path, metavar="FILE",
-                   help="TOML configuration of the tracker (llt: [detection] and [lowlevel] tables)")
+                   help="TOML configuration of the tracker (hmtt: [detection], [lowlevel] and "
+                        "[highlevel] tables; llt: [detection] and [lowlevel])")
     p.add_argument("--regions", type=Path, metavar="FILE",
                    help="scene regions TOML (roi, security_border, ignore), image pixels")
     p.add_argument("--save-maps", "--save-classmap", dest="save_maps", nargs="?", type=Path,

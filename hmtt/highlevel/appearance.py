@@ -155,10 +155,13 @@ def ring_weights(ellipse: Ellipse, xs: np.ndarray, ys: np.ndarray,
 
 
 def safety_ellipse(ellipse: Ellipse, cfg: AppearanceConfig = AppearanceConfig()) -> Ellipse:
-    """The outer centre-surround ellipse, used as the safety area of collisions (§5.5.7)."""
-    m = max(ellipse.major, ellipse.minor)
-    return Ellipse(ellipse.cx, ellipse.cy, ellipse.major + 2 * cfg.ring_outer * m,
-                   ellipse.minor + 2 * cfg.ring_outer * m, ellipse.angle)
+    """The safety area of collisions (§5.5.7.1): the target ellipse with each axis scaled
+    by ``1 + 2·ring_outer`` (1.6 by default), the outer centre-surround ellipse of Fig. 4.5
+    in the operational form the synthetic ground truth uses (docs/synthetic.md). (Margins of
+    ``ring_outer·max(h, w)`` on both axes would make an upright person's safety area almost
+    round, three times as wide as the person, and grouping start far too early.)"""
+    s = 1.0 + 2.0 * cfg.ring_outer
+    return Ellipse(ellipse.cx, ellipse.cy, ellipse.major * s, ellipse.minor * s, ellipse.angle)
 
 
 def variance_ratio(target: np.ndarray, background: np.ndarray,

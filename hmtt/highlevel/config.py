@@ -30,6 +30,12 @@ class HighLevelConfig:
     max_abt_frames: int = 150  # frames an HLT may be tracked by ABT alone before it counts as lost (default)
     split_min_area: float = 0.25  # a blob splitting off a single HLT must have this share of its area to reveal a group (Fig. 5.45, default)
     recovery_distance: float = 1.0  # a new LLT may take over an ABT-tracked HLT within this × max(h, w) of it (§5.5.8, default)
+    merge_fragments: bool = True  # top-down: merge small blobs inside a tracked target's ellipse into one observation (§5.5.9, default)
+    merge_scale: float = 1.25  # a fragment's centre must lie inside the predicted ellipse scaled by this (default)
+    min_hlt_area: float = 0.002  # an HLT is instantiated only for a blob of at least this share of the image area (§5.5.2, default)
+    abt_min_foreground: float = 0.1  # ABT estimate of a non-occluded target needs this foreground share under its ellipse (motion cue, §5.5.6.3, default)
+    group_memory: int = 25  # frames a lost single HLT still counts under a new blob for group instantiation (§5.5.2, default)
+    reselect_every: int = 5  # feature selection (all 49 features) every this many appearance updates; pool models every update (§5.5.4, default)
 
     def __post_init__(self) -> None:
         if not 0 < self.support_overlap <= 1:
@@ -39,5 +45,15 @@ class HighLevelConfig:
                              f"Got {self.max_lost_frames}, {self.max_abt_frames}.")
         if not 0 < self.split_min_area <= 1:
             raise ValueError(f"split_min_area must be in (0, 1]. Got {self.split_min_area}.")
+        if self.merge_scale < 1:
+            raise ValueError(f"merge_scale must be >= 1. Got {self.merge_scale}.")
+        if not 0 <= self.min_hlt_area < 1:
+            raise ValueError(f"min_hlt_area must be in [0, 1). Got {self.min_hlt_area}.")
+        if not 0 <= self.abt_min_foreground <= 1:
+            raise ValueError(f"abt_min_foreground must be in [0, 1]. Got {self.abt_min_foreground}.")
+        if self.group_memory < 0:
+            raise ValueError(f"group_memory must be >= 0. Got {self.group_memory}.")
+        if self.reselect_every < 1:
+            raise ValueError(f"reselect_every must be >= 1. Got {self.reselect_every}.")
         if self.recovery_distance <= 0:
             raise ValueError(f"recovery_distance must be > 0. Got {self.recovery_distance}.")

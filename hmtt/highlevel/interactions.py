@@ -28,7 +28,7 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-from hmtt.geometry import Ellipse, iou_ellipses
+from hmtt.geometry import Ellipse, iou_ellipse
 
 __all__ = [
     "InteractionState",
@@ -156,10 +156,15 @@ def collision_pairs(safety: Mapping[int, Ellipse]) -> dict[int, frozenset[int]]:
     ids = sorted(safety)
     out = {i: set() for i in ids}
     if len(ids) > 1:
-        ov = iou_ellipses([safety[i] for i in ids], [safety[i] for i in ids], n=48)
+        boxes = [safety[i].bounding_box() for i in ids]
         for a in range(len(ids)):
+            ba = boxes[a]
             for b in range(a + 1, len(ids)):
-                if ov[a, b] > 0:
+                bb = boxes[b]  # pairs whose bounding boxes miss cannot overlap
+                if (ba.x > bb.x + bb.w or bb.x > ba.x + ba.w or ba.y > bb.y + bb.h
+                        or bb.y > ba.y + ba.h):
+                    continue
+                if iou_ellipse(safety[ids[a]], safety[ids[b]], n=48) > 0:
                     out[ids[a]].add(ids[b])
                     out[ids[b]].add(ids[a])
     return {i: frozenset(v) for i, v in out.items()}

@@ -46,6 +46,9 @@ from hmtt.highlevel.scene import (SceneStatus, next_scene_status, occlusion_stat
                                   region_fractions)
 from hmtt.highlevel.target_model import ring_histograms, target_histograms
 
+_CUT_SHARE = 0.95  # share inside given to a silhouette cut by the image border (not completely inside)
+_INSIDE_SHARE = 0.97  # an ellipse with less of its area rasterised in the image sticks out of it
+
 __all__ = ["Mode", "HLTSnapshot", "HLTEvent", "HighLevelResult", "HighLevelTracker"]
 
 
@@ -124,6 +127,7 @@ class _HLT:
     velocity: tuple[float, float] = (0.0, 0.0)
     last_distance: float = 0.0
     mask: Mask | None = None  # silhouette of the frame's observation
+    revealed: bool = False  # a group tracker revealed by a split (Fig. 5.45), without LLT
 
 
 class HighLevelTracker:
@@ -147,7 +151,55 @@ class HighLevelTracker:
         self._frame = -1
         self._interactions: dict[int, InteractionState] = {}
 
-    # ------------------------------------------------------------------ top-down validation
+    # ------------------------------------------------------------------ top-down pathways
+    def merge_observations(self, observations, width: int, height: int) -> tuple:
+        """Top-down fragment merging (§5.5.9), run before :meth:`validation`: blobs whose
+        centre lies inside a tracked single target's predicted ellipse (scaled by
+        ``merge_scale``; the nearest target in normalised radius when several contain it)
+        and that are smaller than ``split_min_area`` of that target's area are fragments of
+        it (a head or the legs cut off by the segmentation): they are merged with the
+        largest blob of that target into one observation. A blob at least that large is
+        kept apart, so a person splitting off a target that entered with others still
+        reveals the group (Fig. 5.45). Returns the observations (Blob) in their order, a
+        merged blob taking the place of its largest part."""
+        obs = tuple(observations)
+        cfg = self.config
+        singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
+        if not cfg.merge_fragments or len(obs) < 2 or not singles:
+            return obs
+        from hmtt.detection.blobs import blob_from_mask
+
+        preds = [self._predicted(h) for h in singles]
+        scaled = [Ellipse(e.cx, e.cy, e.major * cfg.merge_scale, e.minor * cfg.merge_scale,
+                          e.angle) for e in preds]
+        owner: dict[int, list[int]] = {}
+        for j, b in enumerate(obs):
+            r2 = [float(e.normalised_radius2(b.ellipse.cx, b.ellipse.cy)) for e in scaled]
+            k = int(np.argmin(r2))
+            if r2[k] <= 1.0:
+                owner.setdefault(k, []).append(j)
+        replace: dict[int, object] = {}
+        drop: set[int] = set()
+        for k, js in owner.items():
+            if len(js) < 2:
+                continue
+            main = max(js, key=lambda j: (obs[j].area, -j))
+            limit = cfg.split_min_area * max(preds[k].area, 1.0)
+            frags = [j for j in js if j != main and obs[j].area < limit]
+            if not frags:
+                continue
+            m = obs[main].mask
+            for j in frags:
+                m = m.union(obs[j].mask)
+            merged = blob_from_mask(m, label=obs[main].label)
+            if merged is None:
+                continue
+            replace[main] = merged
+            drop.update(frags)
+        if not replace:
+            return obs
+        return tuple(replace.get(j, b) for j, b in enumerate(obs) if j not in drop)
+
     def validation(self, observations, width: int, height: int) -> dict[int, list[int]]:
         """Algorithm 6 (§5.5.9.1), run before the LLT bank: which observations must not be
         validated for which LLTs. An observation covering two or more tracked targets is
@@ -292,19 +344,29 @@ class HighLevelTracker:
         hh, ww = image.shape[:2]
         sil = silhouette
         excluded = self._occluded_area(h, ww, hh) if h.occluded else None
-        hists = target_histograms(image, h.ellipse, silhouette=sil, excluded=excluded,
-                                  cfg=cfg.appearance)
-        if hists.sum() == 0:
-            return
-        ring = ring_histograms(image, h.ellipse, exclude=foreground, cfg=cfg.appearance)
-        if ring.sum() == 0:
-            ring = ring_histograms(image, h.ellipse, cfg=cfg.appearance)
-        partners = [self._partner_histograms(p, image) for p in self._partners(h)]
-        ratios = variance_ratio(hists, ring, [p for p in partners if p is not None],
-                                cfg.appearance.llr_floor)
         pool = h.pool
-        pool.select(ratios)
-        pool.update({f: hists[f] for f in pool.features})
+        reselect = not pool.models or h.confident_updates % cfg.reselect_every == 0
+        if not reselect:
+            # between feature selections only the pool's models are updated (§5.5.5)
+            feats = list(pool.features)
+            hists = target_histograms(image, h.ellipse, silhouette=sil, excluded=excluded,
+                                      features=feats, cfg=cfg.appearance)
+            if hists.sum() == 0:
+                return
+            pool.update({f: hists[k] for k, f in enumerate(feats)})
+        else:
+            hists = target_histograms(image, h.ellipse, silhouette=sil, excluded=excluded,
+                                      cfg=cfg.appearance)
+            if hists.sum() == 0:
+                return
+            ring = ring_histograms(image, h.ellipse, exclude=foreground, cfg=cfg.appearance)
+            if ring.sum() == 0:
+                ring = ring_histograms(image, h.ellipse, cfg=cfg.appearance)
+            partners = [self._partner_histograms(p, image) for p in self._partners(h)]
+            ratios = variance_ratio(hists, ring, [p for p in partners if p is not None],
+                                    cfg.appearance.llr_floor)
+            pool.select(ratios)
+            pool.update({f: hists[f] for f in pool.features})
         h.updating = True
         h.confident_updates += 1
         h.last_distance = 0.0
@@ -333,19 +395,19 @@ class HighLevelTracker:
         cfg = self.config
         hh, ww = image.shape[:2]
         mask = t.blob.mask if t.blob is not None else t.ellipse.to_mask(ww, hh)
-        in_roi, _ = region_fractions(mask, self._roi, self._roi_border)
+        in_roi, in_border = self._fractions(t.ellipse, mask)
         if in_roi <= 0:
             return  # an HLT needs an observation at least partly inside the ROI (§5.5.7.3)
-        # (a) identity recovery / multiple LLT correspondence: an existing single HLT without
-        # observation near this LLT, whose shape and appearance agree (§5.5.8, §5.5.9.2)
+        # (a) identity recovery: an existing single HLT without observation near this LLT,
+        # whose shape and appearance agree (§5.5.8)
         target = self._recover(t, image, mask)
         if target is not None:
-            h = self._hlts[target]
-            h.llts.add(t.track_id)
-            self._llt_owner[t.track_id] = target
-            self._motion_update(h, t, image, foreground)
+            self._attach(self._hlts[target], t, image, foreground)
             return
-        singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
+        # targets under the blob: tracked ones and those lost only a few frames ago (an ABT
+        # that lost its target inside a group is still in the group)
+        singles = [h for h in self._hlts.values() if not h.is_group and (
+            h.tracked or h.lost_frames <= cfg.group_memory)]
         under = self._targets_under(mask, singles, ww, hh)
         # (b) over a collision zone of two or more targets: a group tracker (§5.5.2)
         if len(under) >= 2:
@@ -355,16 +417,29 @@ class HighLevelTracker:
             events.append(HLTEvent(EventKind.GROUP, self._frame, tuple(sorted(under)), (),
                                    g.hlt_id))
             return
-        # (c) a part splitting off a single HLT that entered as several people (Fig. 5.45)
-        parent = self._split_parent(t, mask, ww, hh)
+        # (c) multiple LLT correspondence (§5.5.9.2): the LLT lies inside one tracked single
+        # target and no other target claims it; a part large enough to split off a target in
+        # MBT that is not interacting reveals a group (Fig. 5.45)
+        host = self._host(t)
+        parent = None
+        if host is not None:
+            h = self._hlts[host]
+            if (h.observed and not h.interaction.is_grouped and not h.interaction.is_grouping
+                    and mask.area >= cfg.split_min_area * max(h.ellipse.area, 1.0)
+                    and self._apart(t, h)):
+                parent = host
+            else:
+                self._attach(h, t, image, foreground)
+                return
+        if mask.area < cfg.min_hlt_area * ww * hh:
+            return  # too small to be a person: wait (the LLT stays without an HLT, §5.5.2)
         h = self._create(t, is_group=False)
         h.pool = ModelPool(cfg.appearance)
         if parent is not None:
             h.from_split = True
         self._update_appearance(h, image, foreground, silhouette=mask.to_full(ww, hh))
-        h.scene = next_scene_status(None, in_roi, region_fractions(mask, self._roi,
-                                                                   self._roi_border)[1],
-                                    from_split=h.from_split, cfg=cfg.scene)
+        h.scene = next_scene_status(None, in_roi, in_border, from_split=h.from_split,
+                                    cfg=cfg.scene)
         if h.scene == SceneStatus.ENTERING:
             events.append(HLTEvent(EventKind.ENTERING, self._frame, (h.hlt_id,)))
         elif h.scene == SceneStatus.APPEARING:
@@ -373,6 +448,54 @@ class HighLevelTracker:
             events.append(HLTEvent(EventKind.OBSERVED, self._frame, (h.hlt_id,)))
         if parent is not None:
             self._reveal_group(parent, h, image, foreground, events)
+
+    def _attach(self, h: _HLT, t, image, foreground) -> None:
+        """Make LLT ``t`` one of ``h``'s low-level trackers; MBT from it unless ``h`` already
+        has an observation this frame."""
+        h.llts.add(t.track_id)
+        self._llt_owner[t.track_id] = h.hlt_id
+        if not h.observed:
+            self._motion_update(h, t, image, foreground)
+
+    def _host(self, t) -> int | None:
+        """The tracked single HLT whose ellipse holds the LLT's centre, when exactly one does
+        and no group tracker's area holds it too (the gate of multiple LLT correspondence,
+        Fig. 5.50)."""
+        x, y = t.ellipse.cx, t.ellipse.cy
+        inside = [hid for hid, h in sorted(self._hlts.items()) if not h.is_group and h.tracked
+                  and float(h.ellipse.normalised_radius2(x, y)) <= 1.0]
+        if len(inside) != 1:
+            return None
+        for g in self._hlts.values():
+            if g.is_group and g.box.x <= x <= g.box.x + g.box.w and g.box.y <= y <= g.box.y + g.box.h:
+                return None
+        return inside[0]
+
+    def _apart(self, t, h: _HLT) -> bool:
+        """Whether the new LLT's blob and the host's current observation are separate blobs
+        (they are when the host's silhouette does not hold the new LLT's centre)."""
+        if h.mask is None:
+            return True
+        m = h.mask
+        x, y = int(round(t.ellipse.cx)) - m.x0, int(round(t.ellipse.cy)) - m.y0
+        return not (0 <= y < m.bits.shape[0] and 0 <= x < m.bits.shape[1] and m.bits[y, x])
+
+    def _fractions(self, ellipse: Ellipse, mask: Mask) -> tuple[float, float]:
+        """Shares of a target inside the ROI and inside the ROI plus border; the parts of
+        its ellipse beyond the image count as outside, and a silhouette touching the image
+        border is cut by it, so not completely inside (§5.5.7.3)."""
+        in_roi, in_border = region_fractions(mask, self._roi, self._roi_border)
+        hh, ww = self._roi.shape
+        if mask.area:
+            bb = mask.bounding_box()
+            if bb.x <= 0 or bb.y <= 0 or bb.x + bb.w >= ww or bb.y + bb.h >= hh:
+                in_roi, in_border = min(in_roi, _CUT_SHARE), min(in_border, _CUT_SHARE)
+        clipped = ellipse.to_mask(ww, hh).area
+        total = max(float(ellipse.area), 1.0)
+        share = min(clipped / total, 1.0) if clipped > 0 else 0.0
+        if share < _INSIDE_SHARE:  # the ellipse sticks out of the image
+            return in_roi * share, in_border * share
+        return in_roi, in_border
 
     def _create(self, t, *, is_group: bool) -> _HLT:
         hid = self._next_id
@@ -428,47 +551,30 @@ class HighLevelTracker:
                 best = (score, hid)
         return None if best is None else best[1]
 
-    def _split_parent(self, t, mask: Mask, width: int, height: int) -> int | None:
-        """A single HLT in MBT, not known to be in a group, whose safety area holds this new
-        blob of a substantial size: the HLT was tracking several people (Fig. 5.45)."""
-        cfg = self.config
-        for hid, h in sorted(self._hlts.items()):
-            if h.is_group or not h.observed or h.interaction.is_grouped or h.interaction.is_grouping:
-                continue
-            if mask.area < cfg.split_min_area * max(h.ellipse.area, 1.0):
-                continue
-            safety = safety_ellipse(h.ellipse, cfg.appearance)
-            if safety.contains(np.array([t.ellipse.cx]), np.array([t.ellipse.cy]))[0]:
-                return hid
-        return None
-
     def _reveal_group(self, parent_id: int, split: _HLT, image, foreground,
                       events: list[HLTEvent]) -> None:
-        """The parent HLT becomes a dissolving group tracker; its LLT now tracks a new single
-        HLT, and both parts are splitting from each other (Fig. 5.45)."""
+        """A part split off a single HLT that was tracking several people who entered
+        together (Fig. 5.45): the HLT is recognised as a group. A group tracker (group
+        namespace) is created over it with the parent and the split part as members; the
+        parent keeps its identity and its LLT, which follows the part it stays associated
+        with, and relearns its appearance from that part alone (its model mixed the
+        members); the split part is a new *appearing* single target. (The thesis creates new
+        single trackers for every part; keeping the parent's id for the part its LLT follows
+        keeps that person's identity continuous.)"""
         parent = self._hlts[parent_id]
-        rest = _HLT(self._next_id, False, parent.ellipse, parent.box, self._frame,
-                    llts=set(parent.llts), pool=ModelPool(self.config.appearance))
+        g = _HLT(self._next_id, True, parent.ellipse, parent.box, self._frame)
         self._next_id += 1
-        rest.observed = True
-        rest.mask = parent.mask
-        rest.from_split = True
-        rest.scene = SceneStatus.APPEARING
-        rest.velocity = parent.velocity
-        self._hlts[rest.hlt_id] = rest
-        for lid in rest.llts:
-            self._llt_owner[lid] = rest.hlt_id
-        parent.llts = set()
-        parent.is_group = True
-        parent.pool = None
-        parent.mode = Mode.GROUP
-        parent.members = {rest.hlt_id, split.hlt_id}
-        parent.observed = False
-        self._update_appearance(rest, image, foreground, silhouette=self._silhouette_full(
-            rest.mask, image.shape[1], image.shape[0]))
-        events.append(HLTEvent(EventKind.APPEARING, self._frame, (rest.hlt_id,)))
-        events.append(HLTEvent(EventKind.GROUP, self._frame,
-                               tuple(sorted(parent.members)), (), parent.hlt_id))
+        g.members = {parent_id, split.hlt_id}
+        g.mode = Mode.GROUP
+        g.revealed = True
+        self._hlts[g.hlt_id] = g
+        parent.pool = ModelPool(self.config.appearance)
+        parent.confident_updates = 0
+        parent.occluded = False
+        self._update_appearance(parent, image, foreground, silhouette=self._silhouette_full(
+            parent.mask, image.shape[1], image.shape[0]))
+        events.append(HLTEvent(EventKind.GROUP, self._frame, tuple(sorted(g.members)), (),
+                               g.hlt_id))
 
     # ------------------------------------------------------------------ ABT
     def _appearance_track(self, h: _HLT, image, foreground, background) -> None:
@@ -507,13 +613,14 @@ class HighLevelTracker:
         bins = feature_bins(window, cfg.appearance.n_bins, feats)
         results: list[MeanShiftResult] = []
         gates: list[tuple[float, float]] = []
+        bg_hists = (target_histograms(background, start, features=feats, cfg=cfg.appearance)
+                    if cfg.bin_weighting and background is not None else None)
         for k, f in enumerate(feats):
             model = h.pool.histogram(f)
             if cfg.bin_weighting:
                 ws = []
-                if background is not None:
-                    q = target_histograms(background, start, features=[f], cfg=cfg.appearance)[0]
-                    bw = bin_weights(q, ms.max_exclusion_background)
+                if bg_hists is not None:
+                    bw = bin_weights(bg_hists[k], ms.max_exclusion_background)
                 else:
                     bw = np.ones_like(model)
                 for p in partners:
@@ -527,14 +634,17 @@ class HighLevelTracker:
             gates.append((mu, sigma))
         pos, keep = fuse_positions(results, gates, ms)
         if pos is None:
-            pts = [(r.cx, r.cy) for r in results if r.converged] or [(r.cx, r.cy) for r in results]
-            pos = (float(np.mean([p[0] for p in pts])), float(np.mean([p[1] for p in pts])))
+            # no run survived the gates: the target is not found; it stays where it was last
+            # seen (no extrapolation, which would carry a lost target away) and its velocity
+            # decays
+            pos = (h.ellipse.cx, h.ellipse.cy)
             confident = False
+            h.velocity = (0.5 * h.velocity[0], 0.5 * h.velocity[1])
         else:
             confident = True
+            h.velocity = (0.7 * h.velocity[0] + 0.3 * (pos[0] - h.ellipse.cx),
+                          0.7 * h.velocity[1] + 0.3 * (pos[1] - h.ellipse.cy))
         new = Ellipse(pos[0], pos[1], h.ellipse.major, h.ellipse.minor, h.ellipse.angle)
-        h.velocity = (0.7 * h.velocity[0] + 0.3 * (new.cx - h.ellipse.cx),
-                      0.7 * h.velocity[1] + 0.3 * (new.cy - h.ellipse.cy))
         h.ellipse = new
         h.box = new.bounding_box()
         # similarity at the fused position: update only when it is still good (§5.5.6.6)
@@ -547,6 +657,15 @@ class HighLevelTracker:
             dists[k] < h.pool.similarity_stats(f)[0] + ms.appearance_gate *
             max(h.pool.similarity_stats(f)[1], ms.min_gate_sigma) for k, f in enumerate(feats)
             if k in keep)
+        if confident and cfg.motion_cues and foreground is not None and not h.occluded \
+                and not self._partners(h):
+            # the motion cue must support an estimate of a target nobody hides (§5.5.6.3)
+            m = new.to_mask(ww, hh)
+            if m.area and float(foreground[m.y0:m.y0 + m.bits.shape[0],
+                                           m.x0:m.x0 + m.bits.shape[1]][m.bits].mean()) \
+                    < cfg.abt_min_foreground:
+                confident = False
+                good = False
         h.tracked = confident and h.abt_frames <= cfg.max_abt_frames
         if h.tracked:
             h.lost_frames = 0
@@ -627,9 +746,13 @@ class HighLevelTracker:
         for hid, h in sorted(self._hlts.items()):
             if h.created == self._frame:
                 continue
-            m = h.ellipse.to_mask(ww, hh) if not h.is_group else Mask(
-                int(h.box.x), int(h.box.y), np.ones((max(int(h.box.h), 1), max(int(h.box.w), 1)), bool))
-            in_roi, in_border = region_fractions(m, self._roi, self._roi_border)
+            if h.is_group:
+                m = Mask(int(h.box.x), int(h.box.y),
+                         np.ones((max(int(h.box.h), 1), max(int(h.box.w), 1)), bool))
+                in_roi, in_border = region_fractions(m, self._roi, self._roi_border)
+            else:
+                in_roi, in_border = self._fractions(h.ellipse, h.mask if h.mask is not None
+                                                    and h.observed else h.ellipse.to_mask(ww, hh))
             prev = h.scene
             h.scene = next_scene_status(prev, in_roi, in_border,
                                         confident_updates=h.confident_updates,

@@ -36,7 +36,7 @@ def test_llt_writes_mot_and_xml_with_the_right_frame_numbers(tmp_path, capsys):
     seq = _folder(tmp_path)
     out = tmp_path / "out"
     rc = track.main([str(seq), "--out", str(out), "--config", str(_config(tmp_path)),
-                     "--quiet", "--json", "--save-maps"])
+                     "--tracker", "llt", "--quiet", "--json", "--save-maps"])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["tracker"] == "llt" and summary["frames"] == 40
@@ -98,3 +98,33 @@ def test_trackers_come_from_the_pipeline_registry(capsys):
     out = capsys.readouterr().out
     for name in TRACKERS:
         assert f"  {name} " in out
+
+
+def test_hmtt_is_the_default_and_writes_tracks_groups_and_events(tmp_path, capsys):
+    """End to end: the full hierarchical tracker on a short synthetic scene (people entering,
+    3 and 4 entering together as a group): tracks.txt in MOT numbering, tracks.xml with the
+    HLT records (mode, interaction bits, scene status) and the event stream."""
+    from hmtt.annotations import EventKind
+    from hmtt.datasets.formats import load_annotation
+
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text("[detection]\ntraining_frames = 20\nthreshold_frames = 5\n")
+    out = tmp_path / "out"
+    rc = track.main(["synth:groups:0:384x288:90", "--out", str(out), "--config", str(cfg),
+                     "--quiet", "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["tracker"] == "hmtt" and summary["frames"] == 90
+    assert 1 <= summary["hlt_targets"] <= 6
+    rows = [line.split(",") for line in (out / "tracks.txt").read_text().splitlines()]
+    assert rows and {len(r) for r in rows} == {10}
+    assert min(int(r[0]) for r in rows) >= 1 and max(int(r[0]) for r in rows) <= 90
+    ann = load_annotation(out / "tracks.xml")
+    hlt = [r for r in ann.records if dict(r.attributes).get("mode") in ("mbt", "abt", "group")]
+    assert hlt, "no high-level records in tracks.xml"
+    a = dict(hlt[0].attributes)
+    assert {"mode", "scene", "interaction", "updating", "llts"} <= set(a)
+    kinds = {e.kind for e in ann.events}
+    # person 6 exits through the left border and people enter from the right (synthetic.md)
+    assert EventKind.ENTERING in kinds and EventKind.EXITING in kinds
+    assert all(e.frame <= 89 for e in ann.events)
