@@ -30,40 +30,50 @@ def _caviar_files(shared: Path) -> list[Path]:
 _FRAME_RE = re.compile(r'<frame number="(\d+)"\s*>(.*?)</frame>', re.S)
 _ENTITY_RE = re.compile(r'<(object|group) id="(\d+)"\s*>(.*?)</\1>', re.S)
 _ATTR_RE = re.compile(r'(\w+)="([^"]*)"')
+_TEXT_RE = {tag: re.compile(rf"<{tag}>\s*([^<]*?)\s*</{tag}>")
+            for tag in ("orientation", "members", "appearance")}
+_BOX_RE = re.compile(r"<box\s([^>]*)/>")
+_HYP_RE = re.compile(r"<hypothesis\s([^>]*)>(.*?)</hypothesis>", re.S)
+_HYP_FIELD_RE = re.compile(r"<(movement|role|context|situation)([^>]*)>\s*([^<]*?)\s*</\1>")
+_BODY_RE = re.compile(r"<body>(.*?)</body>", re.S)
+_HEAD_RE = re.compile(r"<head\s([^>]*)/>")
+_PAIR_RE = {c: re.compile(rf"<{c}>(.*?)</{c}>", re.S) for c in ("shoulders", "hands", "feet")}
+_SIDE_RE = re.compile(r"<(left|right)\s([^>]*)/>")
+
+
+def _first_text(tag: str, inner: str) -> str | None:
+    m = _TEXT_RE[tag].search(inner)
+    return m.group(1) if m else None
 
 
 def _regex_entities(text: str) -> dict[tuple[int, str, int], dict]:
     out = {}
     for fnum, body in _FRAME_RE.findall(text):
         for kind, eid, inner in _ENTITY_RE.findall(body):
-            d: dict = {}
-            m = re.search(r"<orientation>\s*([^<]*?)\s*</orientation>", inner)
-            d["orientation"] = m.group(1) if m else None
-            box = re.search(r"<box\s([^>]*)/>", inner).group(1)
-            d["box"] = {k: float(v) for k, v in _ATTR_RE.findall(box)}
-            m = re.search(r"<members>\s*([^<]*?)\s*</members>", inner)
-            d["members"] = m.group(1) if m else None
-            m = re.search(r"<appearance>\s*([^<]*?)\s*</appearance>", inner)
-            d["appearance"] = m.group(1) if m else None
+            d: dict = {"orientation": _first_text("orientation", inner)}
+            d["box"] = {k: float(v) for k, v in _ATTR_RE.findall(_BOX_RE.search(inner).group(1))}
+            d["members"] = _first_text("members", inner)
+            d["appearance"] = _first_text("appearance", inner)
             hyps = []
-            for hattrs, hbody in re.findall(r"<hypothesis\s([^>]*)>(.*?)</hypothesis>", inner, re.S):
-                h = {"attrs": dict(_ATTR_RE.findall(hattrs))}
-                for f in ("movement", "role", "context", "situation"):
-                    m = re.search(rf"<{f}([^>]*)>\s*([^<]*?)\s*</{f}>", hbody)
-                    h[f] = (dict(_ATTR_RE.findall(m.group(1))), m.group(2)) if m else None
+            for hattrs, hbody in _HYP_RE.findall(inner):
+                h = {"attrs": dict(_ATTR_RE.findall(hattrs)), "movement": None, "role": None,
+                     "context": None, "situation": None}
+                for f, fattrs, ftext in _HYP_FIELD_RE.findall(hbody):
+                    if h[f] is None:  # the first one of each, as a search would find
+                        h[f] = (dict(_ATTR_RE.findall(fattrs)), ftext)
                 hyps.append(h)
             d["hypotheses"] = hyps
-            body_m = re.search(r"<body>(.*?)</body>", inner, re.S)
+            body_m = _BODY_RE.search(inner)
             points = {}
             if body_m:
                 b = body_m.group(1)
-                m = re.search(r"<head\s([^>]*)/>", b)
+                m = _HEAD_RE.search(b)
                 if m:
                     points["head"] = dict(_ATTR_RE.findall(m.group(1)))
-                for cont in ("shoulders", "hands", "feet"):
-                    cm = re.search(rf"<{cont}>(.*?)</{cont}>", b, re.S)
+                for cont, pair_re in _PAIR_RE.items():
+                    cm = pair_re.search(b)
                     if cm:
-                        for side, sattrs in re.findall(r"<(left|right)\s([^>]*)/>", cm.group(1)):
+                        for side, sattrs in _SIDE_RE.findall(cm.group(1)):
                             points[f"{cont}.{side}"] = dict(_ATTR_RE.findall(sattrs))
             d["body"] = points
             out[(int(fnum), kind, int(eid))] = d
