@@ -442,7 +442,8 @@ def _run_pair(seq_entry: SuiteSequence, sequence: Sequence, gt: Annotation,
     row = Row(seq_entry.name, tracker.name, tracker.display, tracker.tracker, "error",
               folder=str(folder))
     folder.mkdir(parents=True, exist_ok=True)
-    for stale in ("error.txt", "benchmark.json"):
+    for stale in ("error.txt", "benchmark.json", "metrics.json", "metrics.csv", "report.html",
+                  "recording.rrd", "config.toml"):  # of an earlier run in the same folder
         (folder / stale).unlink(missing_ok=True)
     cfg_path = _config_file(tracker, folder)
     entry = get_tracker(tracker.tracker)
@@ -737,9 +738,11 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
     seq_reports: dict[str, str] = {}
     for s in suite.sequences:
         ok = [r for r in result.rows if r.sequence == s.name and r.status == "ok"]
-        if not ok:
-            continue
         folder = out / "sequences" / s.name
+        if not ok:  # nothing to compare: no stale comparison of an earlier benchmark either
+            for stale in ("report.html", "comparison.csv"):
+                (folder / stale).unlink(missing_ok=True)
+            continue
         compare_runs([r.folder for r in ok], folder, names=[r.tracker for r in ok],
                      title=f"{suite.title}: {s.name}")
         seq_reports[s.name] = (folder / "report.html").relative_to(out).as_posix()

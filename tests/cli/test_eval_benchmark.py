@@ -404,3 +404,38 @@ def test_best_and_wins_and_losses_hand_computed():
         "s: hmtt best in IDF1 (0.8 vs pf 0.6); tied best in HOTA (0.6, with pf), perm. broken "
         "IDs (0, with baseline); behind in MOTA (0.5 vs pf 0.7), position error (px) (2 vs pf "
         "1.5), frames/s (10 vs baseline 100)."]
+
+
+def test_failed_rerun_leaves_no_stale_results(bench, tmp_path):
+    """Running again into a folder: a run that now fails (bad config key) keeps none of
+    the earlier run's files; an unknown registry name is an error row too."""
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(bench["out"], out)
+    base = bench["base"]
+    suite = _suite(tmp_path, f'''
+[[sequences]]
+name = "folder"
+spec = "{base / 'scene' / 'frames'}"
+gt = "{base / 'scene' / 'gt.xml'}"
+[[trackers]]
+name = "baseline"
+config = {{ no_such_key = 1 }}
+[[trackers]]
+name = "ghost"
+''')
+    assert (out / "runs" / "folder" / "baseline" / "metrics.json").is_file()
+    assert main(["benchmark", "--suite", str(suite), "--out", str(out), "--quiet"]) == 1
+    doc = json.loads((out / "comparison.json").read_text("utf-8"))
+    rows = _rows(doc)
+    assert rows[("folder", "baseline")]["status"] == "error"
+    assert "no_such_key" in rows[("folder", "baseline")]["message"]
+    assert rows[("folder", "ghost")]["message"].startswith(
+        "ConfigError: unknown tracker 'ghost'; valid trackers are ['baseline', 'hmtt', ")
+    folder = out / "runs" / "folder" / "baseline"
+    assert sorted(p.name for p in folder.iterdir()) == ["config.toml", "error.txt"]
+    assert doc["wins_and_losses"]["text"] == []  # the reference (hmtt) has no run
+    # no successful run of the sequence: the earlier per-sequence comparison is removed
+    assert not (out / "sequences" / "folder" / "report.html").exists()
+    assert not (out / "sequences" / "folder" / "comparison.csv").exists()
