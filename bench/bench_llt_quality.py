@@ -29,6 +29,7 @@ from scipy.optimize import linear_sum_assignment
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
+DEBUG = False
 
 
 def _match(gt_boxes: dict[int, tuple], pred_boxes: dict[int, tuple], thr: float = 0.5):
@@ -99,7 +100,7 @@ def synthetic(scenario: str, seed: int = 0) -> dict:
             if llt is None:
                 continue
             if run[0] is not None and run[0] != llt:
-                switches += 1
+                switches += 1; print("switch", scenario, tid, step.frame.number, run[0], llt, [round(v) for v in (x, y, bw, bh)]) if DEBUG else None
             run[0] = llt
     p = tp / max(tp + fp, 1)
     r = tp / max(tp + fn, 1)

@@ -54,9 +54,9 @@ class DetectionConfig:
 
     # --- blobs, §5.3.3
     majority_size: int = 3  # side of the majority (median) filter, odd, 1 disables (default)
-    closing_size: int = 5  # side of the elliptic closing element, odd, 1 disables (default)
+    closing_size: int = 11  # side of the elliptic closing element, odd, 1 disables (default: joins body parts split by camouflage)
     opening_size: int = 3  # side of the elliptic opening element, odd, 1 disables (default)
-    min_blob_area: int = 40  # minimum-area filter, pixels (default at 384×288)
+    min_blob_area: int = 120  # minimum-area filter, pixels (default; chosen on CAVIAR 384×288 and TUD 640×480)
     shadows_are_foreground: bool = False  # §5.3.2: shadows and highlights are not foreground
 
     def __post_init__(self) -> None:

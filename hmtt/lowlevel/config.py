@@ -25,6 +25,9 @@ class LowLevelConfig:
     obs_angle_std: float = 0.2  # σ_v of θ, radians (eq. 5.25; default)
     init_speed_std: float = 2.0  # initial std of ẋ, ẏ of a new LLT, pixels/frame (default)
     init_size_rate_std: float = 1.0  # initial std of ḣ, ẇ of a new LLT, pixels/frame (default)
+    noise_reference_height: float = 60.0  # blob height (pixels) the position/size noises above are for; they scale with the track's height (0: fixed pixels as in eqs. 5.24-5.25; default)
+    min_noise_scale: float = 0.5  # bounds of that scale (default)
+    max_noise_scale: float = 5.0  # (default)
     gate_confidence: float = 0.99  # CI of the validation gate, χ²₅ quantile (§5.4.2, eq. 5.30)
     confirm_confidence: float = 0.9  # CI of the tighter ellipsoid for confirmation (§5.4.4; default)
     confirm_margin: float = 0.25  # p: confirm when u < (1 + p) u∞ (§5.4.4; default)
@@ -37,6 +40,11 @@ class LowLevelConfig:
             v = getattr(self, name)
             if not v > 0:
                 raise ValueError(f"{name} must be > 0. Got {v}.")
+        if self.noise_reference_height < 0:
+            raise ValueError(f"noise_reference_height must be >= 0. Got {self.noise_reference_height}.")
+        if not 0 < self.min_noise_scale <= 1.0 <= self.max_noise_scale:
+            raise ValueError("need 0 < min_noise_scale <= 1 <= max_noise_scale. "
+                             f"Got {self.min_noise_scale}, {self.max_noise_scale}.")
         for name in ("gate_confidence", "confirm_confidence"):
             v = getattr(self, name)
             if not 0.0 < v < 1.0:

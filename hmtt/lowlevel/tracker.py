@@ -18,6 +18,12 @@ Per frame, :meth:`LowLevelTracker.update`:
    ``u < (1 + p) u∞`` (a confirmed one becomes tentative beyond it) and is removed when
    ``u > remove_factor · u∞``.
 
+Noise scale (an extension, ``noise_reference_height``): the position and size noises of
+eqs. 5.24–5.25 are given for a blob of a reference height and scale with the track's
+height, so that a 200-pixel person jitters as much *relative to its size* as a 60-pixel
+one; ``u∞`` is then that of the track's own Q and R. With ``noise_reference_height = 0``
+the noises are fixed in pixels as in the thesis.
+
 It must be called once per frame, also with no observations. It returns immutable
 :class:`LowLevelTrack` snapshots.
 """
@@ -93,7 +99,7 @@ class LowLevelTrack:
     status : TrackStatus
     state : (9,) float64, ``(x, ẋ, y, ẏ, h, ḣ, w, ẇ, θ)`` (pixels, pixels/frame, radians)
     covariance : (9, 9) float64
-    ellipse : Ellipse of the state; box : its moment-matched Box
+    ellipse : Ellipse of the state; box : the ellipse's bounding box
     observation : int or None, index of the associated observation in this frame
     blob : the associated observation object (a Blob when blobs were given), or None
     age : frames since creation (0 in its first frame)
@@ -160,6 +166,7 @@ class _Track:
     age: int = 0
     hits: int = 1
     misses: int = 0
+    u_inf: float = 1.0  # asymptotic uncertainty at the track's current noise scale
 
 
 def _wrap_half_pi(a: np.ndarray) -> np.ndarray:
@@ -183,13 +190,9 @@ class LowLevelTracker:
         self.u_inf = asymptotic_uncertainty(m.A, m.C, m.Q, m.R)
         self.gate = float(chi2.ppf(cfg.gate_confidence, OBS_DIM))
         self.confirm_gate = float(chi2.ppf(cfg.confirm_confidence, OBS_DIM))
-        p0 = np.zeros((STATE_DIM, STATE_DIM))
-        r = np.diag(m.R)
-        p0[list(OBSERVED), list(OBSERVED)] = r  # the first observation's own uncertainty
-        p0[1, 1] = p0[3, 3] = cfg.init_speed_std ** 2
-        p0[5, 5] = p0[7, 7] = cfg.init_size_rate_std ** 2
-        self.P0 = p0
+        self.P0 = self._initial_covariance(1.0)
         self.P0.setflags(write=False)
+        self._noise_cache: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
         self._tracks: list[_Track] = []
         self._next_id = 1
         self._frame = -1
@@ -198,10 +201,48 @@ class LowLevelTracker:
     def n_tracks(self) -> int:
         return len(self._tracks)
 
-    def uncertainty_of(self, P_prior: np.ndarray) -> float:
-        """``u = sqrt(det(C P⁻ Cᵀ + R))`` of a prior covariance."""
+    def uncertainty_of(self, P_prior: np.ndarray, scale: float = 1.0) -> float:
+        """``u = sqrt(det(C P⁻ Cᵀ + R))`` of a prior covariance (R at a noise scale)."""
         m = self.model
-        return float(np.sqrt(np.linalg.det(m.C @ P_prior @ m.C.T + m.R)))
+        R = self.noise(scale)[1]
+        return float(np.sqrt(np.linalg.det(m.C @ P_prior @ m.C.T + R)))
+
+    def _initial_covariance(self, k: float) -> np.ndarray:
+        cfg = self.config
+        p0 = np.zeros((STATE_DIM, STATE_DIM))
+        r = np.diag(self.model.R).copy()
+        r[:4] *= k * k
+        p0[list(OBSERVED), list(OBSERVED)] = r  # the first observation's own uncertainty
+        p0[1, 1] = p0[3, 3] = (k * cfg.init_speed_std) ** 2
+        p0[5, 5] = p0[7, 7] = (k * cfg.init_size_rate_std) ** 2
+        return p0
+
+    def scale_of(self, height: float) -> float:
+        """Noise scale of a track of blob height ``height`` (pixels): ``height / h_ref``
+        quantised to steps of 5 % and bounded (1 when the reference height is 0)."""
+        cfg = self.config
+        if cfg.noise_reference_height <= 0:
+            return 1.0
+        k = min(max(height / cfg.noise_reference_height, cfg.min_noise_scale), cfg.max_noise_scale)
+        return float(1.05 ** round(math.log(k) / math.log(1.05)))
+
+    def noise(self, scale: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """``Q``, ``R`` and ``u∞`` at a noise scale: the position and size noises of eqs.
+        5.24–5.25 multiplied by ``scale`` (θ's are not), ``u∞`` from the Riccati equation
+        for those matrices (cached)."""
+        key = round(math.log(scale) / math.log(1.05)) if scale > 0 else 0
+        hit = self._noise_cache.get(key)
+        if hit is None:
+            m = self.model
+            sq = np.ones(STATE_DIM)
+            sq[:8] = scale
+            Q = m.Q * np.outer(sq, sq)
+            sr = np.ones(OBS_DIM)
+            sr[:4] = scale
+            R = m.R * np.outer(sr, sr)
+            hit = (Q, R, asymptotic_uncertainty(m.A, m.C, Q, R))
+            self._noise_cache[key] = hit
+        return hit
 
     def update(self, observations: Any = (), frame: int | None = None, *,
                not_validated: Mapping[int, Iterable[int]] | None = None) -> LowLevelResult:
@@ -228,9 +269,13 @@ class LowLevelTracker:
         if n_trk:
             X = np.stack([t.x for t in self._tracks])  # (T, 9)
             P = np.stack([t.P for t in self._tracks])  # (T, 9, 9)
+            noises = [self.noise(self.scale_of(t.x[4])) for t in self._tracks]
+            Qs = np.stack([q for q, _, _ in noises])
+            Rs = np.stack([r for _, r, _ in noises])
+            u_inf = np.array([ui for _, _, ui in noises])
             Xp = X @ m.A.T
-            Pp = m.A @ P @ m.A.T + m.Q
-            S = m.C @ Pp @ m.C.T + m.R  # (T, 5, 5)
+            Pp = m.A @ P @ m.A.T + Qs
+            S = m.C @ Pp @ m.C.T + Rs  # (T, 5, 5)
             u = np.sqrt(np.linalg.det(S))
             zhat = Xp[:, list(OBSERVED)]
             y = z[None, :, :] - zhat[:, None, :]  # (T, N, 5)
@@ -241,6 +286,8 @@ class LowLevelTracker:
             Xp = np.zeros((0, STATE_DIM))
             Pp = np.zeros((0, STATE_DIM, STATE_DIM))
             u = np.zeros(0)
+            u_inf = np.zeros(0)
+            Rs = np.zeros((0, OBS_DIM, OBS_DIM))
             y = np.zeros((0, n_obs, OBS_DIM))
             d2 = np.zeros((0, n_obs))
 
@@ -269,14 +316,15 @@ class LowLevelTracker:
         snaps: list[LowLevelTrack] = []
         removed: list[LowLevelTrack] = []
         assignment = [-1] * n_obs
-        confirm_u = (1.0 + cfg.confirm_margin) * self.u_inf
         for i, t in enumerate(self._tracks):
             t.age += 1
             j = int(chosen[i])
             ui = float(u[i])
+            t.u_inf = float(u_inf[i])
+            confirm_u = (1.0 + cfg.confirm_margin) * t.u_inf
             if j >= 0:
                 zj = Xp[i, list(OBSERVED)] + y[i, j]  # angle unwrapped next to the prediction
-                t.x, t.P = update(Xp[i], Pp[i], zj, m.C, m.R)
+                t.x, t.P = update(Xp[i], Pp[i], zj, m.C, Rs[i])
                 t.hits += 1
                 t.misses = 0
                 dj = float(d2[i, j])
@@ -288,7 +336,7 @@ class LowLevelTracker:
                 t.x, t.P = Xp[i], Pp[i]  # zero Kalman gain: propagation only
                 t.misses += 1
                 dj = None
-                if ui > cfg.remove_factor * self.u_inf:
+                if ui > cfg.remove_factor * t.u_inf:
                     t.status = TrackStatus.REMOVED
                     removed.append(self._snapshot(t, ui, None, None, None))
                     continue
@@ -306,9 +354,12 @@ class LowLevelTracker:
             x0 = np.zeros(STATE_DIM)
             x0[list(OBSERVED)] = z[j]
             x0[8] = z[j, 4]
-            t = _Track(self._next_id, x0, self.P0.copy(), TrackStatus.TENTATIVE, self._frame)
+            k = self.scale_of(z[j, 2])
+            p0 = self._initial_covariance(k)
+            t = _Track(self._next_id, x0, p0, TrackStatus.TENTATIVE, self._frame)
+            t.u_inf = self.noise(k)[2]
             self._next_id += 1
-            u0 = self.uncertainty_of(self.P0)
+            u0 = self.uncertainty_of(p0, k)
             snaps.append(self._snapshot(t, u0, j, objs[j], 0.0))
             live.append(t)
             assignment[j] = t.track_id
@@ -322,7 +373,7 @@ class LowLevelTracker:
                   d2: float | None) -> LowLevelTrack:
         e = state_ellipse(t.x)
         return LowLevelTrack(track_id=t.track_id, status=t.status, state=_ro(t.x),
-                             covariance=_ro(t.P), ellipse=e, box=ellipse_box(e),
+                             covariance=_ro(t.P), ellipse=e, box=e.bounding_box(),
                              observation=obs, blob=blob, age=t.age, hits=t.hits,
-                             misses=t.misses, uncertainty=u, uncertainty_ratio=u / self.u_inf,
+                             misses=t.misses, uncertainty=u, uncertainty_ratio=u / t.u_inf,
                              d2=d2, first_frame=t.first_frame)

@@ -52,8 +52,10 @@ def test_llt_writes_mot_and_xml_with_the_right_frame_numbers(tmp_path, capsys):
     xml_frames = sorted({r.frame for r in ann.records})
     assert xml_frames == [f + 4 for f in frames]  # the sequence's own numbers (img0005 = 5)
     rec = ann.records_at(30)[0]
-    assert rec.box.w == pytest.approx(10, abs=2) and rec.box.h == pytest.approx(20, abs=2)
-    assert rec.box.x == pytest.approx(5 + 25, abs=2)
+    # the box circumscribes the moment ellipse of the 10 × 20 square: 2/sqrt(3) larger
+    assert rec.box.w == pytest.approx(11.5, abs=1.5) and rec.box.h == pytest.approx(23.1, abs=2)
+    assert rec.box.centre[0] == pytest.approx(5 + 25 + 4.5, abs=1.5)
+    assert rec.box.centre[1] == pytest.approx(29.5, abs=1.5)
     maps = sorted((out / "classmaps").glob("classmap_*.png"))
     assert len(maps) == 40 and maps[0].name == "classmap_000005.png"
     cm = cv2.imread(str(maps[25]))[..., ::-1]
