@@ -172,3 +172,24 @@ def test_empty_frames_and_explicit_frame_numbers():
     res = tr.update(_walk(0))
     assert res.frame == 8 and res.tracks[0].first_frame == 8
     assert copy.deepcopy(res.tracks[0].state).shape == (9,)
+
+
+def test_noise_scales_with_the_track_height():
+    from hmtt.lowlevel.kalman import asymptotic_uncertainty
+
+    tr = LowLevelTracker(LowLevelConfig(noise_reference_height=60.0))
+    assert tr.scale_of(60.0) == 1.0
+    assert tr.scale_of(120.0) == pytest.approx(1.05 ** 14)  # 2 quantised to 5 % steps
+    assert tr.scale_of(1.0) == pytest.approx(1.05 ** round(math.log(0.5) / math.log(1.05)))
+    Q, R, u_inf = tr.noise(2.0)
+    m = tr.model
+    assert np.allclose(R[:4, :4], 4.0 * m.R[:4, :4]) and R[4, 4] == m.R[4, 4]
+    assert np.allclose(Q[:8, :8], 4.0 * m.Q[:8, :8]) and Q[8, 8] == m.Q[8, 8]
+    assert u_inf == pytest.approx(asymptotic_uncertainty(m.A, m.C, Q, R))
+    fixed = LowLevelTracker(LowLevelConfig(noise_reference_height=0.0))
+    assert fixed.scale_of(300.0) == 1.0
+    # a tall target settles at its own u∞: ratio → 1
+    for k in range(15):
+        res = tr.update(np.array([[200.0 + 2 * k, 150.0, 180.0, 60.0, math.pi / 2]]))
+    t = res.tracks[0]
+    assert t.confirmed and t.uncertainty_ratio == pytest.approx(1.0, abs=0.05)
