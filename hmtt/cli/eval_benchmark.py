@@ -36,6 +36,7 @@ import sys
 import time
 import tomllib
 import traceback
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence as Seq
@@ -471,8 +472,11 @@ def _run_pair(seq_entry: SuiteSequence, sequence: Sequence, gt: Annotation,
     for k, v in _flat_params(out.parameters or {}).items():
         params.setdefault(f"tracker.{k}", v)
     result = with_low_level(out.result, out.low_level)
-    gt_s = _with_sequence(gt, sequence, f"ground truth {seq_entry.gt or seq_entry.spec}")
-    result = _with_sequence(result, sequence, f"result of {tracker.name}")
+    with warnings.catch_warnings(record=True) as caught:  # e.g. frames renumbered
+        warnings.simplefilter("always")
+        gt_s = _with_sequence(gt, sequence, f"ground truth {seq_entry.gt or seq_entry.spec}")
+        result = _with_sequence(result, sequence, f"result of {tracker.name}")
+    notes = [str(w.message) for w in caught]
     outputs = evaluate_run(
         folder, gt=gt_s, result=result, sequence=sequence, sequence_name=seq_entry.spec,
         tracker=tracker.name, layers=layers,
@@ -488,10 +492,12 @@ def _run_pair(seq_entry: SuiteSequence, sequence: Sequence, gt: Annotation,
     row.extra = {k: _lookup(metrics, path) for k, path in _EXTRA}
     row.frames = summary.get("frames") if isinstance(summary.get("frames"), int) else len(sequence)
     row.seconds = round(track_seconds, 3)
+    row.message = " ".join(f"warning: {n}" for n in dict.fromkeys(notes + list(outputs.warnings)))
     atomic_write_text(folder / "benchmark.json", json.dumps(
         {"status": "ok", "sequence": seq_entry.name, "tracker": tracker.name,
          "registry_name": tracker.tracker, "fps": row.values["fps"], "frames": row.frames,
-         "seconds": row.seconds, "warnings": list(outputs.warnings)},
+         "seconds": row.seconds,
+         "warnings": list(dict.fromkeys(notes + list(outputs.warnings)))},
         indent=2, sort_keys=True) + "\n")
     return row
 

@@ -224,6 +224,16 @@ def render_benchmark_report(data: BenchmarkReport, *, figures: bool = True) -> s
     else:
         w("<p class=\"note\">none</p>\n")
 
+    notes = [r for r in data.rows if r.get("status") == "ok" and r.get("message")]
+    if notes:
+        w("<h2 id=\"warnings\">Notes on scored runs</h2>\n<table>\n<tr><th class=\"l\">"
+          "sequence</th><th class=\"l\">tracker</th><th class=\"l\">note</th></tr>\n")
+        for r in notes:
+            w(f"<tr><td class=\"l\">{_e(r.get('sequence'))}</td><td class=\"l\">"
+              f"{_e(r.get('tracker'))}</td><td class=\"l\">{_e(r.get('message'))}</td></tr>\n")
+        w("</table>\n<p class=\"note\">Scoring warnings (also in the run's report and "
+          "benchmark.json).</p>\n")
+
     w("<h2 id=\"skipped\">Skipped sequences</h2>\n")
     if data.skipped:
         w("<table>\n<tr><th class=\"l\">sequence</th><th class=\"l\">spec</th>"
