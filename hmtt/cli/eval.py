@@ -46,14 +46,23 @@ def _load(path: str, fmt: str | None, what: str):
 
 
 def _with_sequence(ann, seq, what: str):
-    """The annotation with the sequence's size and frame range filled in; a declared size
-    that disagrees with the sequence is an error."""
+    """The annotation with the sequence's size and frame range filled in, its frames
+    numbered like the sequence's (a MOTChallenge file's frame 1 is the sequence's first
+    frame, whatever number that has; warned); a declared size that disagrees with the
+    sequence is an error."""
     from hmtt.annotations import SequenceInfo
+    from hmtt.evaluate import EvaluationWarning
+    from hmtt.evaluate.matching import renumber_frames
 
     s = ann.sequence
     if s.width and s.height and (s.width, s.height) != (seq.width, seq.height):
         raise EvaluationError(f"{what} is for a {s.width}x{s.height} sequence but "
                               f"{seq.name or 'the sequence'} is {seq.width}x{seq.height}.")
+    if s.first_frame != seq.first_frame:
+        warnings.warn(f"{what} numbers its first frame {s.first_frame} and "
+                      f"{seq.name or 'the sequence'} {seq.first_frame}: its frames renumbered by "
+                      f"{seq.first_frame - s.first_frame:+d}.", EvaluationWarning, stacklevel=2)
+        ann = renumber_frames(ann, seq.first_frame)
     info = SequenceInfo(name=s.name or seq.name, width=seq.width, height=seq.height,
                         fps=s.fps or seq.fps, first_frame=seq.first_frame, n_frames=seq.n_frames)
     return ann.replace(sequence=info)
@@ -125,14 +134,14 @@ def _cmd_score(args: argparse.Namespace) -> int:
     config = _config(args)
     gt = _load(args.gt, args.gt_format, "ground truth")
     pred = _load(args.pred, args.pred_format, "result")
-    if args.sequence:
-        from hmtt.datasets import open_sequence
-
-        seq = open_sequence(args.sequence)
-        gt = _with_sequence(gt, seq, f"ground truth {args.gt}")
-        pred = _with_sequence(pred, seq, f"result {args.pred}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", EvaluationWarning)
+        if args.sequence:
+            from hmtt.datasets import open_sequence
+
+            seq = open_sequence(args.sequence)
+            gt = _with_sequence(gt, seq, f"ground truth {args.gt}")
+            pred = _with_sequence(pred, seq, f"result {args.pred}")
         scores = score(gt, pred, config)
     for w in caught:
         if issubclass(w.category, EvaluationWarning):

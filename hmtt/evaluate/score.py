@@ -12,7 +12,7 @@ from hmtt.annotations import Annotation
 from hmtt.evaluate.clear import ClearResult, clear_motmetrics, clear_native
 from hmtt.evaluate.config import ClearBackend, EvalConfig
 from hmtt.evaluate.hota import HotaResult, hota
-from hmtt.evaluate.matching import EvaluationWarning, FrameData, build_frames
+from hmtt.evaluate.matching import EvaluationWarning, FrameData, align_first_frame, build_frames
 from hmtt.evaluate.thesis import ThesisMeasures, record_matches, thesis_measures
 
 __all__ = ["Scores", "score", "SUMMARY_KEYS"]
@@ -187,6 +187,7 @@ def score(gt: Annotation, pred: Annotation, config: EvalConfig | None = None) ->
     config = config or EvalConfig()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", EvaluationWarning)
+        pred = align_first_frame(gt, pred)
         fd = build_frames(gt, pred, config)
     for w in caught:  # re-issued to the caller, and kept on the result for reports
         warnings.warn(w.message, w.category, stacklevel=2)

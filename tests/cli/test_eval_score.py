@@ -69,3 +69,29 @@ def test_score_errors_and_usage(tmp_path, shared_data, capsys):
     assert main(["score", "--gt", str(gt), "--pred", str(late), "--pred-format", "mot",
                  "--sequence", str(seq)]) == 1
     assert "outside" in capsys.readouterr().err
+
+
+def test_score_mot_against_a_zero_based_sequence(tmp_path, capsys):
+    # ground truth written by hmtt-data synth (frames 0..7) and the same boxes in
+    # MOTChallenge numbering (frames 1..8), with and without --sequence
+    from hmtt.cli.annotate import main as annotate
+    from hmtt.cli.data import main as data
+
+    scene = tmp_path / "scene"
+    assert data(["synth", "groups", "--out", str(scene), "--frames", "8", "--quiet"]) == 0
+    mot = tmp_path / "gt.txt"
+    assert annotate(["convert", str(scene / "gt.xml"), str(mot), "--quiet"]) == 0
+    assert mot.read_text().startswith("1,")
+    capsys.readouterr()
+    for extra in ([], ["--sequence", str(scene)]):
+        assert main(["score", "--gt", str(scene / "gt.xml"), "--pred", str(mot), "--json",
+                     *extra]) == 0
+        captured = capsys.readouterr()
+        d = json.loads(captured.out)
+        assert (d["MOTA"], d["FP"], d["FN"], d["IDSW"]) == (1.0, 0, 0, 0), extra
+        assert "renumbered by -1" in captured.err
+    assert main(["score", "--gt", str(mot), "--pred", str(scene / "gt.xml"), "--json",
+                 "--sequence", str(scene)]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["MOTA"] == 1.0
+    assert f"ground truth {mot} numbers its first frame 1" in captured.err

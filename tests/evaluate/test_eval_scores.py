@@ -84,3 +84,20 @@ def test_random_case_results_are_deterministic():
     b = score(*random_case(5, n_frames=50, n_targets=4)).to_json_dict()
     assert a == b
     assert np.isfinite(a["HOTA"])
+
+
+def test_results_numbered_from_another_first_frame_are_aligned_with_a_warning():
+    # a CAVIAR-style ground truth (first image = frame 0) and a MOTChallenge-style result of
+    # the same boxes (first image = frame 1): frame k of one is frame k + 1 of the other
+    from hmtt.evaluate import EvaluationWarning
+
+    boxes = {k: Box(10 + 5 * k, 20, 30, 60) for k in range(6)}
+    gt = Annotation(SequenceInfo(first_frame=0, n_frames=6), records=tuple(
+        TargetRecord(k, 1, box=b) for k, b in boxes.items()))
+    pred = Annotation(SequenceInfo(first_frame=1), records=tuple(
+        TargetRecord(k + 1, 4, box=b) for k, b in boxes.items()))
+    with pytest.warns(EvaluationWarning, match="renumbered by -1"):
+        s = score(gt, pred)
+    assert (s.clear.TP, s.clear.FP, s.clear.FN, s.clear.MOTA) == (6, 0, 0, 1.0)
+    assert [row["frame"] for row in s.per_frame_rows()] == [0, 1, 2, 3, 4, 5]
+    assert any("renumbered" in w for w in s.warnings)
