@@ -162,3 +162,28 @@ def test_convert_every_pair_keeps_single_target_boxes(tmp_path, capsys, src, dst
     assert boxes == [(10, 20, 30, 40), (12, 20, 30, 40), (50.5, 20, 30, 41)]
     code, _, err = _run(capsys, "validate", str(b))
     assert code == 0, err
+
+
+def test_render_a_mot_file_on_a_zero_based_folder_draws_on_the_right_frames(tmp_path, capsys):
+    # A MOTChallenge file numbers the first image 1; a synth folder numbers it 0. The box of
+    # MOT frame k + 1 must be drawn on image k (it used to land one image late).
+    import cv2
+    import numpy as np
+
+    from hmtt.cli.data import main as data
+
+    scene = tmp_path / "scene"
+    assert data(["synth", "groups", "--out", str(scene), "--frames", "3", "--quiet"]) == 0
+    mot = tmp_path / "one_box.txt"
+    mot.write_text("1,5,200,150,40,30,1,1,1\n")  # a single box on the first image only
+    out = tmp_path / "p"
+    code, _, err = _run(capsys, "render", str(mot), "--sequence", str(scene), "--out",
+                        str(out), "--quiet")
+    assert code == 0 and "renumbered by -1" in err
+    frames = sorted((scene / "frames").iterdir())
+    changed = []
+    for k in range(3):
+        drawn = cv2.imread(str(out / f"frame_{k:06d}.png"))
+        raw = cv2.imread(str(frames[k]))
+        changed.append(int(np.any(drawn != raw, axis=2)[145:185, 195:245].sum()))
+    assert changed[0] > 50 and changed[1] == 0 and changed[2] == 0, changed
