@@ -138,7 +138,7 @@ def _index(records: tuple, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarra
 def _boxes(records: tuple, what: str) -> np.ndarray:
     try:
         arr = np.array([r.region_box().xywh for r in records], float).reshape(-1, 4)
-    except Exception as exc:  # only a mask file: no geometry without loading it
+    except (ValueError, OverflowError) as exc:  # a mask file only (AnnotationError), overflow
         raise EvaluationError(f"{what}: {exc}") from exc
     return arr
 
