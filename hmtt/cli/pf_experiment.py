@@ -6,7 +6,6 @@ subcommand name).
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 

@@ -62,9 +62,12 @@ def _default_base() -> PFConfig:
     Three histogram bands along the major axis: with one histogram (the thesis) both
     targets are captured by their own-colour background strips within 30–100 frames in
     every run and condition of hmtt's scene. Smaller position and size noise and a slower
-    appearance update keep the big near target on its body.
+    appearance update keep the big near target on its body. ``exit_outside`` is off as in
+    the thesis: the scene's targets never leave the image, and a lost estimate that wanders
+    out must not hand its samples to the other target (Table 6.1).
     """
-    return PFConfig(histogram_parts=3, sigma_position=2.0, sigma_size=0.5, alpha_appearance=0.02)
+    return PFConfig(histogram_parts=3, sigma_position=2.0, sigma_size=0.5, alpha_appearance=0.02,
+                    exit_outside=False)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,47 @@
+"""The particle filter on the real sequences of ../shared/data, initialised from the first
+annotated frame of their ground truth (the PF never adds targets later, §4.7.2): frames per
+second and MOTA / IDF1 / HOTA (box IoU 0.5).
+
+    /work/venv/bin/python bench/bench_pf_real.py [--parts 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from hmtt.datasets import open_sequence
+from hmtt.datasets.formats import load_annotation
+from hmtt.evaluate import score
+from hmtt.pf import PFConfig, run_tracker
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+SEQUENCES = {
+    "caviar_EnterExitCrossingPaths1front": (DATA / "caviar_EnterExitCrossingPaths1front" / "frames",
+                                            DATA / "caviar_EnterExitCrossingPaths1front" / "feecp1gt.xml"),
+    "tud_campus": (DATA / "tud_campus", DATA / "tud_campus" / "gt" / "gt.txt"),
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--parts", type=int, default=3, help="histogram bands (1 = thesis)")
+    ap.add_argument("--samples", type=int, default=200, help="N (the thesis used 200 on real sequences)")
+    args = ap.parse_args()
+    for name, (frames, gt_path) in SEQUENCES.items():
+        seq = open_sequence(frames)
+        gt = load_annotation(gt_path)
+        cfg = PFConfig(n_samples=args.samples, histogram_parts=args.parts)
+        t0 = time.perf_counter()
+        pred = run_tracker(seq, cfg, init=gt, quiet=True)
+        dt = time.perf_counter() - t0
+        s = score(gt, pred).summary()
+        n = len(pred.frames())
+        print(f"{name}: {n} frames tracked, {n / dt:.1f} fps, targets {pred.target_ids()}, "
+              f"MOTA {s['MOTA']:.3f} IDF1 {s['IDF1']:.3f} HOTA {s['HOTA']:.3f} "
+              f"FP {s['FP']} FN {s['FN']} IDSW {s['IDSW']}")
+
+
+if __name__ == "__main__":
+    main()
