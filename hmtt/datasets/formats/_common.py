@@ -16,7 +16,7 @@ T = TypeVar("T")
 
 __all__ = ["fmt_num", "fmt_exact", "parse_float", "parse_int", "parse_bool01", "where",
            "located", "get_attr", "merge_attrs", "split_attrs", "attr_dict",
-           "recordless_targets"]
+           "recordless_targets", "parse_centre_box", "write_centre_box"]
 
 
 def fmt_exact(v: float) -> str:
@@ -174,3 +174,25 @@ def recordless_targets(ann) -> list[str]:
     shown = ", ".join(f"{t.kind.value} {t.target_id}" for t in missing[:5])
     more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
     return [f"{len(missing)} target(s) without any record ({shown}{more}): not written"]
+
+
+def parse_centre_box(el: etree._Element, path) -> "Box":
+    """A ``<box xc= yc= w= h=/>`` element (CAVIAR and PETS: centre and size in pixels,
+    attributes in any order) as a :class:`~hmtt.geometry.Box`; sizes must be >= 0."""
+    from hmtt.geometry import Box
+
+    xc, yc = (parse_float(el.get(k), k, path, el) for k in ("xc", "yc"))
+    w, h = (parse_float(el.get(k), k, path, el, min_value=0.0) for k in ("w", "h"))
+    return located(path, el, lambda: Box.from_centre(xc, yc, w, h))
+
+
+def write_centre_box(parent: etree._Element, box, order: tuple[str, ...] = ("xc", "yc", "w", "h")
+                     ) -> etree._Element:
+    """Append ``<box xc= yc= w= h=/>`` for ``box`` (a :class:`~hmtt.geometry.Box`) to
+    ``parent``, attributes in ``order`` (CAVIAR writes ``xc yc w h``, PETS ``h w xc yc``)."""
+    xc, yc = box.centre
+    values = {"xc": xc, "yc": yc, "w": box.w, "h": box.h}
+    el = etree.SubElement(parent, "box")
+    for k in order:
+        el.set(k, fmt_num(values[k]))
+    return el

@@ -73,11 +73,11 @@ from lxml import etree
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord, attrs
 from hmtt.datasets.formats._common import (fmt_num, frame_range, located, parse_float,
-                                           parse_int, record_box, recordless_targets,
-                                           split_attrs, where)
+                                           parse_centre_box, parse_int, record_box,
+                                           recordless_targets, split_attrs, where,
+                                           write_centre_box)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
-from hmtt.geometry import Box
 
 __all__ = ["read", "write", "losses", "to_bytes", "from_tree", "BODY_PARTS"]
 
@@ -199,9 +199,7 @@ def _read_entity(el, number: int, kind: Kind, path) -> TargetRecord:
     box_el = el.find("box")
     if box_el is None:
         raise FormatError(f"<{el.tag} id={el.get('id')!r}> has no <box>", **where(path, el))
-    xc, yc = (parse_float(box_el.get(k), k, path, box_el) for k in ("xc", "yc"))
-    w, h = (parse_float(box_el.get(k), k, path, box_el, min_value=0.0) for k in ("w", "h"))
-    box = located(path, box_el, lambda: Box.from_centre(xc, yc, w, h))
+    box = parse_centre_box(box_el, path)
     appearance, app_el = _text(el, "appearance", path, required=False)
     if appearance is not None:
         if appearance not in _APPEARANCES:
@@ -395,11 +393,7 @@ def _write_entity(parent, r: TargetRecord, t: Target | None, first: bool, last: 
     if r.confidence is not None:
         el.set("confidence", fmt_num(r.confidence))
     _sub_text(el, "orientation", _orientation(r))
-    b = record_box(r)
-    box = etree.SubElement(el, "box")
-    xc, yc = b.centre
-    for k, v in (("xc", xc), ("yc", yc), ("w", b.w), ("h", b.h)):
-        box.set(k, fmt_num(v))
+    write_centre_box(el, record_box(r))
     if r.kind == Kind.SINGLE:
         _write_body(el, r)
     if r.kind == Kind.GROUP:

@@ -25,11 +25,11 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, TargetRecord
-from hmtt.datasets.formats._common import (fmt_num, frame_range, located, parse_float,
-                                           parse_int, record_box, recordless_targets, where)
+from hmtt.datasets.formats._common import (frame_range, located, parse_centre_box, parse_int,
+                                           record_box, recordless_targets, where,
+                                           write_centre_box)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
-from hmtt.geometry import Box
 
 __all__ = ["read", "write", "losses", "to_bytes", "from_tree"]
 
@@ -69,10 +69,7 @@ def from_tree(tree: etree._ElementTree, path: str) -> Annotation:
                     if isinstance(child.tag, str) and child.tag != "box":
                         raise FormatError(f"unexpected <{child.tag}> in <object>",
                                           **where(path, child))
-                xc, yc = (parse_float(box_el.get(k), k, path, box_el) for k in ("xc", "yc"))
-                w, h = (parse_float(box_el.get(k), k, path, box_el, min_value=0.0)
-                        for k in ("w", "h"))
-                box = located(path, box_el, lambda: Box.from_centre(xc, yc, w, h))
+                box = parse_centre_box(box_el, path)
                 key = (number, tid)
                 if key in seen:
                     raise FormatError(f"frame {number}: object {tid} appears twice (first at "
@@ -101,11 +98,8 @@ def to_bytes(ann: Annotation) -> bytes:
         fr = etree.SubElement(root, "frame", number=str(number))
         lst = etree.SubElement(fr, "objectlist")
         for r in ann.records_at(number, Kind.SINGLE):
-            b = record_box(r)
             obj = etree.SubElement(lst, "object", id=str(r.target_id))
-            xc, yc = b.centre
-            etree.SubElement(obj, "box", h=fmt_num(b.h), w=fmt_num(b.w), xc=fmt_num(xc),
-                             yc=fmt_num(yc))
+            write_centre_box(obj, record_box(r), ("h", "w", "xc", "yc"))
     return etree.tostring(root, xml_declaration=True, encoding="utf-8", pretty_print=True)
 
 
