@@ -424,9 +424,11 @@ class ParticleFilter:
                                           outer_margin=c.outer_margin)
                 bw[l] = lk.bin_weights(q, c.n_bins)
 
-        raw = np.empty(len(s))
+        raw = np.zeros(len(s))
         for i in range(len(s)):
             l = lab[i]
+            if tg[l].exited:  # samples left behind when every target has exited
+                continue
             raw[i] = self._likelihood(feat, tg[l].model, bw[l], pred[i, X], pred[i, Y],
                                       pred[i, ALONG], pred[i, ACROSS], tg[l].angle)
 
