@@ -86,3 +86,21 @@ def test_bad_boxes_are_located(tmp_path, box, words):
         load_annotation(p, "pets")
     assert (ei.value.line, ei.value.element) == (5, "box")
     assert words in str(ei.value)
+
+
+def test_pets_and_mot_report_the_same_box_only_losses(tmp_path):
+    from hmtt.datasets.formats import mot, pets
+    from hmtt.geometry import Ellipse
+
+    ann = Annotation(records=(
+        TargetRecord(0, 1, ellipse=Ellipse(20, 30, 40, 10, 0.0), occluded=True),
+        TargetRecord(0, 2, box=Box(0, 0, 4, 4), parts=(("head", 1.0, 1.0),)),
+        TargetRecord(0, 0, kind=Kind.GROUP, box=Box(0, 0, 50, 50), members=(1, 2))))
+    shared = ["1 group records of 1 groups ({}) has single targets only) and their memberships",
+              "1 records have no box: their box is derived from the ellipse/contour",
+              "ellipse/contour/mask geometry of 1 records (only boxes are written)",
+              "head/feet/body points of 1 records",
+              "occlusion/visibility flags of 1 records"]
+    for module, name in ((pets, "PETS"), (mot, "MOTChallenge")):
+        got = module.losses(ann)
+        assert got[:5] == [shared[0].replace("{})", name)] + shared[1:], name

@@ -16,7 +16,7 @@ T = TypeVar("T")
 
 __all__ = ["fmt_num", "fmt_exact", "parse_float", "parse_int", "parse_bool01", "where",
            "located", "get_attr", "merge_attrs", "split_attrs", "attr_dict",
-           "recordless_targets", "parse_centre_box", "write_centre_box"]
+           "recordless_targets", "parse_centre_box", "write_centre_box", "box_only_losses"]
 
 
 def fmt_exact(v: float) -> str:
@@ -196,3 +196,27 @@ def write_centre_box(parent: etree._Element, box, order: tuple[str, ...] = ("xc"
     for k in order:
         el.set(k, fmt_num(values[k]))
     return el
+
+
+def box_only_losses(ann, format_name: str) -> list[str]:
+    """The losses shared by the formats that hold single-target boxes only (PETS, MOT):
+    group records, boxes derived from other regions, the other geometry, parts, and the
+    occlusion/visibility flags."""
+    from hmtt.annotations import Kind
+
+    out = []
+    groups = [r for r in ann.records if r.kind == Kind.GROUP]
+    if groups:
+        out.append(f"{len(groups)} group records of {len(ann.target_ids(Kind.GROUP))} groups "
+                   f"({format_name} has single targets only) and their memberships")
+    singles = [r for r in ann.records if r.kind == Kind.SINGLE]
+    if c := sum(1 for r in singles if r.box is None):
+        out.append(f"{c} records have no box: their box is derived from the ellipse/contour")
+    if c := sum(1 for r in singles if r.ellipse is not None or r.contour is not None
+                or r.mask_file):
+        out.append(f"ellipse/contour/mask geometry of {c} records (only boxes are written)")
+    if c := sum(1 for r in singles if r.parts):
+        out.append(f"head/feet/body points of {c} records")
+    if c := sum(1 for r in singles if r.occluded or r.occluded_regions or not r.visible):
+        out.append(f"occlusion/visibility flags of {c} records")
+    return out

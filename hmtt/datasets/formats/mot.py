@@ -26,7 +26,8 @@ import os
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, TargetRecord, attrs
-from hmtt.datasets.formats._common import fmt_num, record_box, recordless_targets
+from hmtt.datasets.formats._common import (box_only_losses, fmt_num, record_box,
+                                           recordless_targets)
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
 
@@ -203,21 +204,8 @@ def to_text(ann: Annotation) -> str:
 
 def losses(ann: Annotation) -> list[str]:
     """What MOTChallenge text cannot hold."""
-    out = []
-    groups = [r for r in ann.records if r.kind == Kind.GROUP]
-    if groups:
-        out.append(f"{len(groups)} group records of {len(ann.target_ids(Kind.GROUP))} groups "
-                   "(MOTChallenge has single targets only) and their memberships")
+    out = box_only_losses(ann, "MOTChallenge")
     singles = [r for r in ann.records if r.kind == Kind.SINGLE]
-    if c := sum(1 for r in singles if r.box is None):
-        out.append(f"{c} records have no box: their box is derived from the ellipse/contour")
-    if c := sum(1 for r in singles if r.ellipse is not None or r.contour is not None
-                or r.mask_file):
-        out.append(f"ellipse/contour/mask geometry of {c} records (only boxes are written)")
-    if c := sum(1 for r in singles if r.parts):
-        out.append(f"head/feet/body points of {c} records")
-    if c := sum(1 for r in singles if r.occluded or r.occluded_regions or not r.visible):
-        out.append(f"occlusion/visibility flags of {c} records")
     if c := sum(1 for r in singles if not r.keyframe):
         out.append(f"keyframe flags of {c} records")
     if c := sum(1 for r in singles if any(not k.startswith("mot.") for k, _ in r.attributes)):

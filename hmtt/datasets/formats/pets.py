@@ -25,9 +25,9 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, TargetRecord
-from hmtt.datasets.formats._common import (frame_range, located, parse_centre_box, parse_int,
-                                           record_box, recordless_targets, where,
-                                           write_centre_box)
+from hmtt.datasets.formats._common import (box_only_losses, frame_range, located,
+                                           parse_centre_box, parse_int, record_box,
+                                           recordless_targets, where, write_centre_box)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 
@@ -105,21 +105,8 @@ def to_bytes(ann: Annotation) -> bytes:
 
 def losses(ann: Annotation) -> list[str]:
     """PETS holds single-target boxes only."""
-    out = []
-    groups = [r for r in ann.records if r.kind == Kind.GROUP]
-    if groups:
-        out.append(f"{len(groups)} group records and their memberships (PETS has single "
-                   "targets only)")
+    out = box_only_losses(ann, "PETS")
     singles = [r for r in ann.records if r.kind == Kind.SINGLE]
-    if c := sum(1 for r in singles if r.box is None):
-        out.append(f"{c} records have no box: their box is derived from the ellipse/contour")
-    if c := sum(1 for r in singles if r.ellipse is not None or r.contour is not None
-                or r.mask_file):
-        out.append(f"ellipse/contour/mask geometry of {c} records")
-    if c := sum(1 for r in singles if r.parts):
-        out.append(f"head/feet/body points of {c} records")
-    if c := sum(1 for r in singles if r.occluded or r.occluded_regions or not r.visible):
-        out.append(f"occlusion/visibility flags of {c} records")
     if c := sum(1 for r in singles if not r.keyframe or r.confidence is not None
                 or r.attributes or r.source.value != "manual"):
         out.append(f"keyframe/source/confidence/attributes of {c} records")
