@@ -19,7 +19,7 @@ from hmtt.errors import EvaluationError, HmttError
 DESCRIPTION = """Score tracking results against ground truth: the thesis's measures (position
 and size error, broken identities, event timing) and CLEAR MOT, IDF1 and HOTA."""
 
-SUBCOMMAND_MODULES = ("eval_run", "eval_benchmark")
+SUBCOMMAND_MODULES = ("eval_run", "eval_benchmark", "pf_experiment")
 
 SCORE_DESCRIPTION = """Score any tracker's results (PRED) against ground truth (GT), both in any
 supported format (hmtt caviar pets mot cvat; inferred from the content when not given).

@@ -1,7 +1,6 @@
 """``pf-experiment``: the thesis's synthetic particle-filter experiment (§6.2) as a report.
 
-Proposed wiring: ``hmtt-eval pf-experiment`` (``main(argv)`` takes the arguments after the
-subcommand name).
+Registered as ``hmtt-eval pf-experiment``; ``main(argv)`` runs it on its own.
 """
 
 from __future__ import annotations
@@ -21,10 +20,9 @@ example:
   hmtt-eval pf-experiment --out reports/pf --seeds 0 1 2 3 4 5"""
 
 
-def build_parser():
+def _add_arguments(p) -> None:
     from hmtt.pf.experiment import CONDITIONS
 
-    p = make_parser("hmtt-eval pf-experiment", DESCRIPTION)
     p.add_argument("--out", required=True, type=Path, help="output folder (created)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4, 5],
                    help="scene and filter seeds, one run each (default: 0 1 2 3 4 5)")
@@ -37,7 +35,23 @@ def build_parser():
     p.add_argument("--config", type=Path, default=None,
                    help="TOML file of the base PFConfig (default: the experiment's base)")
     add_common(p)
+
+
+def build_parser():
+    p = make_parser("hmtt-eval pf-experiment", DESCRIPTION)
+    _add_arguments(p)
     return p
+
+
+def register(subparsers) -> None:
+    """Add ``pf-experiment`` to ``hmtt-eval``."""
+    import argparse
+
+    p = subparsers.add_parser("pf-experiment", help="reproduce the thesis's §6.2 particle-filter experiment",
+                              description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_arguments(p)
+    p.set_defaults(func=_run)
 
 
 def _run(args) -> int:

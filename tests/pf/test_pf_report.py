@@ -73,3 +73,12 @@ def test_cli_runs_and_writes(tmp_path, capsys):
     assert main(["--out", str(tmp_path / "r"), "--frames", "1", "--quiet"]) == 1
     assert main(["--help"]) == 0
     assert main([]) == 2
+
+
+def test_wired_as_hmtt_eval_subcommand(tmp_path, capsys):
+    from hmtt.cli.eval import main
+
+    assert main(["pf-experiment", "--out", str(tmp_path / "r"), "--seeds", "0", "--frames",
+                 "4", "--conditions", "full", "--quiet", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["config"]["n_frames"] == 4
+    assert main(["pf-experiment", "--help"]) == 0
