@@ -234,16 +234,26 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     class_maps: dict[int, np.ndarray] = {}
     bg_model, bg_image = None, None
     n = 0
+    clock = time.perf_counter
+    stage = {"detection": 0.0, "lowlevel": 0.0, "highlevel": 0.0}  # per-frame work, seconds
+    t_train = clock() - t0
     for frame in progress(sequence, total=len(sequence), desc=f"hmtt {sequence.name}", quiet=quiet):
         n += 1
+        ta = clock()
         d = det.update(frame)
+        tb = clock()
         obs = hlt.merge_observations(d.observations, sequence.width, sequence.height)
         refuse = hlt.validation(obs, sequence.width, sequence.height)
+        tc = clock()
         lr = llt.update(obs, frame=frame.number, not_validated=refuse)
+        td = clock()
         if det.model is not bg_model:
             bg_model = det.model
             bg_image = np.clip(bg_model.mean + 0.5, 0, 255).astype(np.uint8)
         hr = hlt.update(frame.image, frame.number, lr, foreground=d.foreground, background=bg_image)
+        stage["detection"] += tb - ta
+        stage["lowlevel"] += td - tc
+        stage["highlevel"] += (tc - tb) + (clock() - td)
         for s in hr.trackers:
             if not s.tracked:
                 continue
@@ -265,13 +275,16 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
                                             box=s.box, occluded=s.occluded, source=Source.TRACKER,
                                             attributes=attrs(a)))
         for e in hr.events:
-            events.append(Event(e.kind, e.frame, e.targets, e.partners, e.group))
+            events.append(Event(e.kind, e.frame, e.targets, e.partners, e.group, e.end_frame))
         for t in lr.confirmed:
             llt_records.append(_llt_record(frame.number, t))
         if keep_layers:
             blobs[frame.number] = tuple(b.ellipse for b in d.blobs)
             if d.class_map is not None:
                 class_maps[frame.number] = d.class_map
+    for e in hlt.finish():
+        events.append(Event(e.kind, e.frame, e.targets, e.partners, e.group, e.end_frame))
+    events.sort(key=lambda e: (e.frame, e.kind.value, e.targets))
     seconds = time.perf_counter() - t0
     params = {"tracker": "hmtt", **config_to_dict(cfg)}
     prov = Provenance(tool="hmtt", version=__version__, parameters=attrs({"tracker": "hmtt"}))
@@ -282,7 +295,13 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
                "fps": round(n / seconds, 2) if seconds > 0 else None,
                "hlt_targets": len(result.target_ids(Kind.SINGLE)),
                "hlt_groups": len(result.target_ids(Kind.GROUP)),
-               "llts_confirmed": len(low.target_ids(Kind.SINGLE)), "events": len(events)}
+               "llts_confirmed": len(low.target_ids(Kind.SINGLE)), "events": len(events),
+               "training_seconds": round(t_train, 3),
+               "stage_seconds": {k: round(v, 3) for k, v in stage.items()},
+               # frames per second of the per-frame work (training and frame decoding excluded)
+               "tracking_fps": round(n / sum(stage.values()), 2) if sum(stage.values()) > 0 else None,
+               "motion_fps": (round(n / (stage["detection"] + stage["lowlevel"]), 2)
+                              if stage["detection"] + stage["lowlevel"] > 0 else None)}
     names = {int(c): c.name for c in PixelClass}
     return TrackingOutput(result, low, blobs if keep_layers else None,
                           class_maps if keep_layers else None, names, params, summary)

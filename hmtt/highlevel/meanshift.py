@@ -154,39 +154,68 @@ def mean_shift(bins: np.ndarray, model: np.ndarray, ellipse: Ellipse, *,
     h, w = bins.shape
     if pixel_weights is None:
         pixel_weights = np.ones((h, w))
-    ys, xs = np.mgrid[0:h, 0:w]
-    xs = xs + origin[0]
-    ys = ys + origin[1]
-    flat_bins = bins.reshape(1, -1)
+    pixel_weights = np.asarray(pixel_weights, float)
     model = np.asarray(model, float)
+    sqrt_model = np.sqrt(model)
+    ox, oy = origin
+    a2 = max(ellipse.major / 2.0, 1e-9) ** 2
+    b2 = max(ellipse.minor / 2.0, 1e-9) ** 2
+    c, s = math.cos(ellipse.angle), math.sin(ellipse.angle)
+    # half extents of the (fixed-size) candidate ellipse's bounding box, pixels
+    hx = math.sqrt(a2 * c * c + b2 * s * s)
+    hy = math.sqrt(a2 * s * s + b2 * c * c)
+    xs_all = np.arange(w, dtype=float) + ox
+    ys_all = np.arange(h, dtype=float) + oy
+
+    def evaluate(cx: float, cy: float):
+        """Kernel × pixel weights on the candidate's bounding box within the window (outside
+        it the Epanechnikov kernel is 0, so the restriction is exact)."""
+        x0 = max(int(math.floor(cx - hx - ox)), 0)
+        x1 = min(int(math.ceil(cx + hx - ox)) + 1, w)
+        y0 = max(int(math.floor(cy - hy - oy)), 0)
+        y1 = min(int(math.ceil(cy + hy - oy)) + 1, h)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        dx = xs_all[None, x0:x1] - cx
+        dy = ys_all[y0:y1, None] - cy
+        u = dx * c + dy * s
+        v = dy * c - dx * s
+        k = np.clip(1.0 - (u * u / a2 + v * v / b2), 0.0, None) * pixel_weights[y0:y1, x0:x1]
+        return (x0, x1, y0, y1), k
+
+    def hist(sub, k):
+        x0, x1, y0, y1 = sub
+        hh = np.bincount(bins[y0:y1, x0:x1].ravel(), weights=k.ravel(), minlength=n_bins)
+        t = hh.sum()
+        return hh / t if t > 0 else hh
+
     cx, cy = ellipse.cx, ellipse.cy
     converged = False
     it = 0
     rho = 0.0
     for it in range(1, cfg.max_iterations + 1):
-        cand = Ellipse(cx, cy, ellipse.major, ellipse.minor, ellipse.angle)
-        kernel = epanechnikov_weights(cand, xs, ys) * pixel_weights
-        if kernel.sum() <= 0:
+        ev = evaluate(cx, cy)
+        if ev is None or ev[1].sum() <= 0:
             break
-        p = histograms(flat_bins, kernel, n_bins)[0]
-        rho = float(bhattacharyya(model, p))
-        ratio = np.sqrt(np.divide(model, p, out=np.zeros_like(model), where=p > 0))
-        inside = (kernel > 0)
-        wa = ratio[bins] * pixel_weights * inside
+        sub, kernel = ev
+        p = hist(sub, kernel)
+        rho = float(np.sqrt(model * p).sum())
+        ratio = np.divide(sqrt_model, np.sqrt(p), out=np.zeros_like(model), where=p > 0)
+        x0, x1, y0, y1 = sub
+        wa = ratio[bins[y0:y1, x0:x1]] * np.where(kernel > 0, pixel_weights[y0:y1, x0:x1], 0.0)
         total = wa.sum()
         if total <= 0:
             break
-        nx = float((wa * xs).sum() / total)
-        ny = float((wa * ys).sum() / total)
+        nx = float((wa.sum(axis=0) * xs_all[x0:x1]).sum() / total)
+        ny = float((wa.sum(axis=1) * ys_all[y0:y1]).sum() / total)
         shift = math.hypot(nx - cx, ny - cy)
         cx, cy = nx, ny
         if shift < cfg.epsilon:
             converged = True
             break
-    final = Ellipse(cx, cy, ellipse.major, ellipse.minor, ellipse.angle)
-    kernel = epanechnikov_weights(final, xs, ys) * pixel_weights
-    if kernel.sum() > 0:
-        rho = float(bhattacharyya(model, histograms(flat_bins, kernel, n_bins)[0]))
+    ev = evaluate(cx, cy)
+    if ev is not None and ev[1].sum() > 0:
+        rho = float(np.sqrt(model * hist(*ev)).sum())
     return MeanShiftResult(cx, cy, converged, it, rho)
 
 

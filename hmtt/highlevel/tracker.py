@@ -46,6 +46,7 @@ from hmtt.highlevel.scene import (SceneStatus, next_scene_status, occlusion_stat
                                   region_fractions)
 from hmtt.highlevel.target_model import ring_histograms, target_histograms
 
+_AREA_MEMORY = 30  # frames of observed areas kept per HLT (split detection, Fig. 5.45)
 _CUT_SHARE = 0.95  # share inside given to a silhouette cut by the image border (not completely inside)
 _INSIDE_SHARE = 0.97  # an ellipse with less of its area rasterised in the image sticks out of it
 
@@ -92,6 +93,7 @@ class HLTEvent:
     targets: tuple[int, ...]
     partners: tuple[int, ...] = ()
     group: int | None = None
+    end_frame: int | None = None  # last frame of an interval event (``group``)
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,9 +127,11 @@ class _HLT:
     confident_updates: int = 0
     from_split: bool = False
     velocity: tuple[float, float] = (0.0, 0.0)
+    areas: list[float] = field(default_factory=list)  # observed silhouette areas, last frames
     last_distance: float = 0.0
     mask: Mask | None = None  # silhouette of the frame's observation
     revealed: bool = False  # a group tracker revealed by a split (Fig. 5.45), without LLT
+    members_ever: set[int] = field(default_factory=set)  # a group's members over its lifetime
 
 
 class HighLevelTracker:
@@ -150,6 +154,7 @@ class HighLevelTracker:
         self._next_id = 1
         self._frame = -1
         self._interactions: dict[int, InteractionState] = {}
+        self._grouping_pairs: set[tuple[int, int]] = set()
 
     # ------------------------------------------------------------------ top-down pathways
     def merge_observations(self, observations, width: int, height: int) -> tuple:
@@ -323,6 +328,8 @@ class HighLevelTracker:
         h.lost_frames = 0
         h.abt_frames = 0
         h.mask = t.blob.mask if t.blob is not None else None
+        h.areas = (h.areas + [float(h.mask.area if h.mask is not None else t.ellipse.area)]
+                   )[-_AREA_MEMORY:]
         if h.is_group:
             h.mode = Mode.GROUP
             return
@@ -409,28 +416,29 @@ class HighLevelTracker:
         singles = [h for h in self._hlts.values() if not h.is_group and (
             h.tracked or h.lost_frames <= cfg.group_memory)]
         under = self._targets_under(mask, singles, ww, hh)
-        # (b) over a collision zone of two or more targets: a group tracker (§5.5.2)
+        # (b) over a collision zone of two or more targets: a group tracker (§5.5.2); an
+        # existing group tracker without observation that holds some of them continues with
+        # this LLT and takes the others in (a person joining a group; groups never merge)
         if len(under) >= 2:
+            for gid, g in sorted(self._hlts.items()):
+                if g.is_group and not g.revealed and not g.observed and g.members & set(under):
+                    g.members |= set(under)
+                    g.members_ever |= set(under)
+                    self._attach(g, t, image, foreground)
+                    return
             g = self._create(t, is_group=True)
             g.members = set(under)
+            g.members_ever = set(under)
             g.mode = Mode.GROUP
-            events.append(HLTEvent(EventKind.GROUP, self._frame, tuple(sorted(under)), (),
-                                   g.hlt_id))
             return
         # (c) multiple LLT correspondence (§5.5.9.2): the LLT lies inside one tracked single
         # target and no other target claims it; a part large enough to split off a target in
         # MBT that is not interacting reveals a group (Fig. 5.45)
-        host = self._host(t)
-        parent = None
+        parent = self._split_parent(t, mask)
+        host = self._host(t) if parent is None else None
         if host is not None:
-            h = self._hlts[host]
-            if (h.observed and not h.interaction.is_grouped and not h.interaction.is_grouping
-                    and mask.area >= cfg.split_min_area * max(h.ellipse.area, 1.0)
-                    and self._apart(t, h)):
-                parent = host
-            else:
-                self._attach(h, t, image, foreground)
-                return
+            self._attach(self._hlts[host], t, image, foreground)
+            return
         if mask.area < cfg.min_hlt_area * ww * hh:
             return  # too small to be a person: wait (the LLT stays without an HLT, §5.5.2)
         h = self._create(t, is_group=False)
@@ -449,6 +457,29 @@ class HighLevelTracker:
         if parent is not None:
             self._reveal_group(parent, h, image, foreground, events)
 
+    def _split_parent(self, t, mask: Mask) -> int | None:
+        """The single HLT in MBT this confirmed LLT splits off (Fig. 5.45): one not in
+        interaction with others, whose safety area holds the LLT's centre, whose current
+        observation is another blob, and whose observed area was recently at least
+        ``split_min_area`` larger than now by the new part's size (it was following several
+        people) — or whose ellipse still holds the new part of a substantial size."""
+        cfg = self.config
+        x, y = t.ellipse.cx, t.ellipse.cy
+        for hid, h in sorted(self._hlts.items()):
+            if h.is_group or not h.observed or h.pool is None or h.interaction.is_grouped \
+                    or h.interaction.is_grouping or not h.areas:
+                continue
+            if not self._apart(t, h):
+                continue
+            inside = float(h.ellipse.normalised_radius2(x, y)) <= 1.0
+            near = float(safety_ellipse(h.ellipse, cfg.appearance).normalised_radius2(x, y)) <= 1.0
+            peak, now = max(h.areas), h.areas[-1]
+            if inside and mask.area >= cfg.split_min_area * max(h.ellipse.area, 1.0):
+                return hid
+            if near and peak - now >= 0.5 * mask.area and mask.area >= cfg.split_min_area * peak:
+                return hid
+        return None
+
     def _attach(self, h: _HLT, t, image, foreground) -> None:
         """Make LLT ``t`` one of ``h``'s low-level trackers; MBT from it unless ``h`` already
         has an observation this frame."""
@@ -458,17 +489,21 @@ class HighLevelTracker:
             self._motion_update(h, t, image, foreground)
 
     def _host(self, t) -> int | None:
-        """The tracked single HLT whose ellipse holds the LLT's centre, when exactly one does
-        and no group tracker's area holds it too (the gate of multiple LLT correspondence,
-        Fig. 5.50)."""
+        """The single HLT, tracked or lost for at most ``group_memory`` frames (it stays where
+        it was last seen), whose ellipse holds the LLT's centre, when exactly one does
+        and no group tracker it is not a member of holds it too (the gate of multiple LLT
+        correspondence, Fig. 5.50; a member splitting off its group is found here)."""
         x, y = t.ellipse.cx, t.ellipse.cy
-        inside = [hid for hid, h in sorted(self._hlts.items()) if not h.is_group and h.tracked
+        memory = self.config.group_memory
+        inside = [hid for hid, h in sorted(self._hlts.items()) if not h.is_group
+                  and (h.tracked or h.lost_frames <= memory)
                   and float(h.ellipse.normalised_radius2(x, y)) <= 1.0]
         if len(inside) != 1:
             return None
         for g in self._hlts.values():
-            if g.is_group and g.box.x <= x <= g.box.x + g.box.w and g.box.y <= y <= g.box.y + g.box.h:
-                return None
+            if (g.is_group and inside[0] not in g.members and g.box.x <= x <= g.box.x + g.box.w
+                    and g.box.y <= y <= g.box.y + g.box.h):
+                return None  # inside another group's area: ambiguous
         return inside[0]
 
     def _apart(self, t, h: _HLT) -> bool:
@@ -556,25 +591,41 @@ class HighLevelTracker:
         """A part split off a single HLT that was tracking several people who entered
         together (Fig. 5.45): the HLT is recognised as a group. A group tracker (group
         namespace) is created over it with the parent and the split part as members; the
-        parent keeps its identity and its LLT, which follows the part it stays associated
-        with, and relearns its appearance from that part alone (its model mixed the
-        members); the split part is a new *appearing* single target. (The thesis creates new
+        larger part keeps the parent's identity (and the LLT that follows it) and relearns its
+        appearance from that part alone (its model mixed the members); the other part is a
+        new *appearing* single target. (The thesis creates new
         single trackers for every part; keeping the parent's id for the part its LLT follows
         keeps that person's identity continuous.)"""
         parent = self._hlts[parent_id]
         g = _HLT(self._next_id, True, parent.ellipse, parent.box, self._frame)
         self._next_id += 1
         g.members = {parent_id, split.hlt_id}
+        g.members_ever = set(g.members)
         g.mode = Mode.GROUP
         g.revealed = True
         self._hlts[g.hlt_id] = g
+        if split.mask is not None and parent.mask is not None and split.mask.area > parent.mask.area:
+            # the larger part keeps the parent's identity: it dominated the region the parent
+            # tracked; the LLTs, regions and motion are exchanged, and the new target relearns
+            for a in ("llts", "ellipse", "box", "mask", "velocity"):
+                va, vb = getattr(parent, a), getattr(split, a)
+                setattr(parent, a, vb)
+                setattr(split, a, va)
+            for lid in parent.llts:
+                self._llt_owner[lid] = parent.hlt_id
+            for lid in split.llts:
+                self._llt_owner[lid] = split.hlt_id
+            split.areas = [float(split.mask.area)] if split.mask is not None else []
+            split.pool = ModelPool(self.config.appearance)
+            split.confident_updates = 0
+            self._update_appearance(split, image, foreground, silhouette=self._silhouette_full(
+                split.mask, image.shape[1], image.shape[0]))
+        parent.areas = [float(parent.mask.area)] if parent.mask is not None else []
         parent.pool = ModelPool(self.config.appearance)
         parent.confident_updates = 0
         parent.occluded = False
         self._update_appearance(parent, image, foreground, silhouette=self._silhouette_full(
             parent.mask, image.shape[1], image.shape[0]))
-        events.append(HLTEvent(EventKind.GROUP, self._frame, tuple(sorted(g.members)), (),
-                               g.hlt_id))
 
     # ------------------------------------------------------------------ ABT
     def _appearance_track(self, h: _HLT, image, foreground, background) -> None:
@@ -697,7 +748,14 @@ class HighLevelTracker:
         states, ev = update_interactions(self._interactions, facts)
         self._interactions = states
         for kind, tid, partners, gid in ev:
-            events.append(HLTEvent(EventKind(kind), self._frame, (tid,), partners, gid))
+            if kind != "grouping":
+                events.append(HLTEvent(EventKind(kind), self._frame, (tid,), partners, gid))
+        # grouping is an event of a pair: one per stretch in which i and j collide outside a
+        # common group (the Table 6.5 form)
+        pairs = {(min(i, j), max(i, j)) for i, st in states.items() for j in st.grouping}
+        for pair in sorted(pairs - self._grouping_pairs):
+            events.append(HLTEvent(EventKind.GROUPING, self._frame, pair))
+        self._grouping_pairs = pairs
         for hid, h in singles.items():
             h.interaction = states.get(hid, InteractionState())
         # group membership and dissolution
@@ -706,11 +764,13 @@ class HighLevelTracker:
             if grouped:
                 g.members = grouped | {m for m in g.members if m in singles and
                                        states.get(m, InteractionState()).is_splitting}
+                g.members_ever |= g.members
             alive_members = {m for m in g.members if m in singles}
             still = any(collisions.get(m, frozenset()) & alive_members for m in alive_members)
             if not g.observed and not still:
                 events.append(HLTEvent(EventKind.DISSOLVING, self._frame,
                                        tuple(sorted(alive_members)), (), gid))
+                events.append(self._group_event(g, self._frame - 1))
                 self._drop(gid)
         # occlusion inference (§5.5.7.2)
         for hid, h in singles.items():
@@ -766,8 +826,23 @@ class HighLevelTracker:
             if h.is_group and not h.llts and not h.members:
                 removed = True
             if removed:
-                events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
+                if h.is_group:
+                    events.append(self._group_event(h, self._frame - 1))
+                else:
+                    events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
                 self._drop(hid)
+
+    def _group_event(self, g: _HLT, last: int) -> HLTEvent:
+        """The ``group`` interval event of a group tracker: its lifetime (creation to
+        ``last``) with all its members ever (Table 6.5)."""
+        return HLTEvent(EventKind.GROUP, g.created, tuple(sorted(g.members_ever)), (),
+                        g.hlt_id, end_frame=max(last, g.created))
+
+    def finish(self) -> tuple[HLTEvent, ...]:
+        """Events still open at the end of the sequence: the ``group`` event of every live
+        group tracker (its lifetime up to the last frame). Call once after the last frame."""
+        return tuple(self._group_event(g, self._frame) for _, g in sorted(self._hlts.items())
+                     if g.is_group)
 
     def _drop(self, hid: int) -> None:
         h = self._hlts.pop(hid, None)

@@ -1,0 +1,162 @@
+"""Speed of the hierarchical tracker (issue 4): frames per second of the per-frame work of
+the detection level + LLT bank ("motion-only") against the full tracker (+ HLT), on the
+synthetic scenes with grouping and ABT periods, at 384x288 and 768x576.
+
+Training the background model and rendering the synthetic frames are excluded (frames are
+rendered into memory first). Run on an idle core for meaningful figures:
+
+    /work/venv/bin/python bench/bench_tracker.py                 # groups + pf-crossing, 384x288
+    /work/venv/bin/python bench/bench_tracker.py --size 768x576 --frames 150
+    /work/venv/bin/python bench/bench_tracker.py --json
+
+With ``--quality`` it reports instead the tracking figures of issue 4 per scenario and seed
+(identity: permanently / temporarily broken IDs; MOTA, IDF1, HOTA; the centre error of the
+frames tracked by ABT per target, mean/std as Table 6.4; event offsets per kind):
+
+    /work/venv/bin/python bench/bench_tracker.py --quality --seeds 0,1,2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from hmtt.datasets.sequence import Sequence
+
+
+class _Frames(Sequence):
+    """A synthetic scene's frames rendered into memory (decoding out of the timing)."""
+
+    def __init__(self, scene, n: int) -> None:
+        self._scene = scene
+        self._frames = [scene[i] for i in range(n)]
+        self.name = scene.name
+        self.n_frames = n
+        self.width, self.height = scene.width, scene.height
+        self.fps = scene.fps
+        self.first_frame = scene.first_frame
+        self.roi = scene.roi
+
+    def _read(self, index: int):
+        return self._frames[index]
+
+    def ground_truth(self):
+        return self._scene.ground_truth()
+
+
+def _abt_centre_errors(gt, result, per_target):
+    """Per ground-truth target: (mean, std, n) of the centre distance, in pixels, over the
+    frames in which its assigned HLT was tracked by ABT (Table 6.4)."""
+    import numpy as np
+
+    from hmtt.annotations import Kind
+
+    gt_at = {(r.target_id, r.frame): r for r in gt.records if r.kind == Kind.SINGLE}
+    out = {}
+    for p in per_target:
+        h = p.get("assigned_track")
+        if h is None:
+            continue
+        d = []
+        for r in result.records:
+            if r.kind != Kind.SINGLE or r.target_id != h or dict(r.attributes).get("mode") != "abt":
+                continue
+            g = gt_at.get((p["target"], r.frame))
+            if g is not None and g.ellipse is not None and r.ellipse is not None:
+                d.append(float(np.hypot(r.ellipse.cx - g.ellipse.cx, r.ellipse.cy - g.ellipse.cy)))
+        if d:
+            out[p["target"]] = (round(float(np.mean(d)), 2), round(float(np.std(d)), 2), len(d))
+    return out
+
+
+def quality(scenarios, seeds, as_json: bool) -> int:
+    from hmtt.datasets import synth
+    from hmtt.evaluate import score
+    from hmtt.evaluate.config import EvalConfig
+    from hmtt.pipeline import run_hmtt, with_low_level
+
+    rows = []
+    for name in scenarios:
+        for seed in seeds:
+            scene = synth.generate(name, seed=seed)
+            out = run_hmtt(scene, quiet=True)
+            gt = scene.ground_truth()
+            d = score(gt, with_low_level(out.result, out.low_level), EvalConfig()).to_json_dict()
+            tr = d["trajectory"]
+            ev = d["events"]
+            per_kind = {k: (v["matched"], v["annotated"], v["mean_abs_offset"])
+                        for k, v in ev["per_kind"].items() if v["annotated"]}
+            rows.append({"scenario": name, "seed": seed, "MOTA": round(d["MOTA"], 3),
+                         "IDF1": round(d["IDF1"], 3), "HOTA": round(d["HOTA"], 3),
+                         "IDSW": d["IDSW"], "FP": d["FP"], "FN": d["FN"],
+                         "permanently_broken": tr["permanently_broken_ids"],
+                         "temporarily_broken": tr["temporarily_broken_ids"],
+                         "targets": tr["targets"], "hlt_targets": tr["hlt_targets"],
+                         "hlt_groups": tr["hlt_groups"],
+                         "per_target_ids": {p["target"]: p["result_ids"] for p in tr["per_target"]},
+                         "abt_centre_error": _abt_centre_errors(gt, out.result, tr["per_target"]),
+                         "events_matched_annotated_offset": per_kind,
+                         "full_fps": out.summary["tracking_fps"]})
+            r = rows[-1]
+            if not as_json:
+                print(f"{name} seed {seed}: perm {r['permanently_broken']} temp {r['temporarily_broken']} "
+                      f"MOTA {r['MOTA']} IDF1 {r['IDF1']} HOTA {r['HOTA']} IDSW {r['IDSW']} "
+                      f"HLTs {r['hlt_targets']}+{r['hlt_groups']}g for {r['targets']} people, "
+                      f"{r['full_fps']} fps")
+                print(f"  ids per target {r['per_target_ids']}")
+                print(f"  ABT centre error per target (mean, std, frames) {r['abt_centre_error']}")
+                print(f"  events (matched, annotated, mean |offset|) {per_kind}", flush=True)
+    if as_json:
+        json.dump(rows, sys.stdout, indent=1)
+        print()
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenarios", default="groups,pf-crossing")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", default="384x288")
+    p.add_argument("--frames", type=int, default=300)
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quality", action="store_true", help="tracking figures instead of speed")
+    p.add_argument("--seeds", default="0,1,2", help="seeds of --quality")
+    a = p.parse_args(argv)
+    if a.quality:
+        return quality(a.scenarios.split(","), [int(v) for v in a.seeds.split(",")], a.json)
+    from hmtt.datasets import synth
+    from hmtt.pipeline import run_hmtt
+
+    w, h = (int(v) for v in a.size.split("x"))
+    rows = []
+    for name in a.scenarios.split(","):
+        scene = synth.generate(name, seed=a.seed, size=(w, h), n_frames=a.frames)
+        t = time.perf_counter()
+        seq = _Frames(scene, a.frames)
+        render = time.perf_counter() - t
+        out = run_hmtt(seq, quiet=True)
+        s = out.summary
+        st = s["stage_seconds"]
+        rows.append({"scenario": name, "size": a.size, "frames": s["frames"],
+                     "motion_only_fps": s["motion_fps"], "full_fps": s["tracking_fps"],
+                     "detection_ms": round(1000 * st["detection"] / s["frames"], 2),
+                     "lowlevel_ms": round(1000 * st["lowlevel"] / s["frames"], 2),
+                     "highlevel_ms": round(1000 * st["highlevel"] / s["frames"], 2),
+                     "training_s": s["training_seconds"], "render_s": round(render, 2),
+                     "hlt_targets": s["hlt_targets"], "hlt_groups": s["hlt_groups"]})
+    if a.json:
+        json.dump(rows, sys.stdout, indent=1)
+        print()
+    else:
+        print(f"{'scenario':<12} {'size':<8} {'frames':>6} {'det+LLT fps':>11} {'full fps':>9} "
+              f"{'det ms':>7} {'LLT ms':>7} {'HLT ms':>7}")
+        for r in rows:
+            print(f"{r['scenario']:<12} {r['size']:<8} {r['frames']:>6} {r['motion_only_fps']:>11} "
+                  f"{r['full_fps']:>9} {r['detection_ms']:>7} {r['lowlevel_ms']:>7} {r['highlevel_ms']:>7}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
