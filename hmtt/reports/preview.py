@@ -48,6 +48,55 @@ def _fx(points: np.ndarray) -> np.ndarray:
     return np.round(np.asarray(points, float) * _ONE).astype(np.int32).reshape(-1, 1, 2)
 
 
+_SAFE_COORD = float(1 << 26)  # |coordinate| * 16 (fixed point) stays within int32
+
+
+def _near_image(point, width: int, height: int) -> bool:
+    return -_MARGIN <= point[0] <= width + _MARGIN and -_MARGIN <= point[1] <= height + _MARGIN
+
+
+# Drawing coordinates are clipped to the image plus this margin (pixels): OpenCV takes
+# int32 fixed-point coordinates, and a diverged track (a box at 1e10) must not crash a
+# preview. The margin is wider than any stroke, so the clip's own edges are never visible.
+_MARGIN = 32
+
+
+def _clip_polygon(points: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(K, 2) the polygon ``points`` (N, 2) clipped to the image plus :data:`_MARGIN`
+    (Sutherland–Hodgman against a rectangle): the same visible pixels, bounded coordinates."""
+    pts = [tuple(p) for p in np.asarray(points, float).reshape(-1, 2)]
+    lo_x, lo_y, hi_x, hi_y = -_MARGIN, -_MARGIN, width + _MARGIN, height + _MARGIN
+    for axis, bound, keep_below in ((0, lo_x, False), (0, hi_x, True), (1, lo_y, False),
+                                    (1, hi_y, True)):
+        if not pts:
+            break
+        inside = (lambda p: p[axis] <= bound) if keep_below else (lambda p: p[axis] >= bound)
+        out = []
+        for i, cur in enumerate(pts):
+            prev = pts[i - 1]
+            if inside(cur) != inside(prev):
+                t = (bound - prev[axis]) / (cur[axis] - prev[axis])
+                out.append((prev[0] + t * (cur[0] - prev[0]), prev[1] + t * (cur[1] - prev[1])))
+            if inside(cur):
+                out.append(cur)
+        pts = out
+    return np.asarray(pts, float).reshape(-1, 2)
+
+
+def _rectangle(img: np.ndarray, box, colour, thickness: int) -> None:
+    """The outline of ``box`` (pixels ``round(x)`` .. ``round(x + w) - 1``), its corners
+    clamped to the image plus :data:`_MARGIN` (exact for an axis-aligned rectangle: the
+    visible part does not change)."""
+    H, W = img.shape[:2]
+
+    def clamp(v: float, size: int) -> int:
+        return int(min(max(v, -_MARGIN), size + _MARGIN))
+
+    x0, y0 = clamp(round(box.x), W), clamp(round(box.y), H)
+    x1, y1 = clamp(round(box.x + box.w) - 1, W), clamp(round(box.y + box.h) - 1, H)
+    cv2.rectangle(img, (x0, y0), (x1, y1), colour, thickness, cv2.LINE_8)
+
+
 def hatch_polygon(image: np.ndarray, points: np.ndarray, colour: tuple[int, int, int], *,
                   spacing: int = 6, thickness: int = 1) -> None:
     """Hatch (in place) the inside of a polygon with 45° lines ``spacing`` pixels apart.
@@ -58,10 +107,10 @@ def hatch_polygon(image: np.ndarray, points: np.ndarray, colour: tuple[int, int,
     points : (N, 2) array_like, polygon vertices in pixels
     colour : RGB of the lines
     """
-    pts = np.asarray(points, float).reshape(-1, 2)
+    H, W = image.shape[:2]
+    pts = _clip_polygon(points, W, H)
     if len(pts) < 3:
         return
-    H, W = image.shape[:2]
     x0 = max(int(math.floor(pts[:, 0].min())) - 1, 0)
     y0 = max(int(math.floor(pts[:, 1].min())) - 1, 0)
     x1 = min(int(math.ceil(pts[:, 0].max())) + 2, W)
@@ -161,16 +210,14 @@ def draw_annotations(image_rgb: np.ndarray, records: Sequence[TargetRecord],
     for r in ordered:  # groups first (underneath), then single targets
         col = colour_of(r)
         for poly in r.occluded_regions:
-            pts = poly.as_array()
+            pts = _clip_polygon(poly.as_array(), W, H)
             hatch_polygon(img, pts, col, spacing=spacing, thickness=thick)
             if len(pts) >= 2:
                 cv2.polylines(img, [_fx(pts)], True, col, 1, cv2.LINE_8, _SHIFT)
         if r.kind == Kind.GROUP:
             if r.box is not None or r.ellipse is not None or r.contour is not None:
                 b = r.region_box()
-                cv2.rectangle(img, (int(round(b.x)), int(round(b.y))),
-                              (int(round(b.x + b.w)) - 1, int(round(b.y + b.h)) - 1), col,
-                              thick + 1, cv2.LINE_8)
+                _rectangle(img, b, col, thick + 1)
                 if labels:
                     mem = "" if not r.members else ":" + ",".join(map(str, r.members))
                     text = f"G{r.target_id}{mem}"
@@ -178,22 +225,31 @@ def draw_annotations(image_rgb: np.ndarray, records: Sequence[TargetRecord],
                     _label(img, text, b.x + b.w - tw - 2, b.y, col, scale, 1)
             continue
         if contours and r.contour is not None and len(r.contour.points) >= 2:
-            cv2.polylines(img, [_fx(r.contour.as_array())], True, col, thick, cv2.LINE_8, _SHIFT)
+            pts = _clip_polygon(r.contour.as_array(), W, H)
+            if len(pts) >= 2:
+                cv2.polylines(img, [_fx(pts)], True, col, thick, cv2.LINE_8, _SHIFT)
         if ellipses and r.ellipse is not None:
             e = r.ellipse
-            cv2.ellipse(img, (int(round(e.cx * _ONE)), int(round(e.cy * _ONE))),
-                        (int(round(e.major / 2 * _ONE)), int(round(e.minor / 2 * _ONE))),
-                        math.degrees(e.angle), 0.0, 360.0, col, thick, cv2.LINE_AA, _SHIFT)
+            reach = max(abs(e.cx), abs(e.cy)) + e.major
+            if reach < _SAFE_COORD:
+                cv2.ellipse(img, (int(round(e.cx * _ONE)), int(round(e.cy * _ONE))),
+                            (int(round(e.major / 2 * _ONE)), int(round(e.minor / 2 * _ONE))),
+                            math.degrees(e.angle), 0.0, 360.0, col, thick, cv2.LINE_AA, _SHIFT)
+            else:  # too far for OpenCV's fixed point: its outline as a clipped polygon
+                pts = _clip_polygon(e.to_polygon(720).as_array(), W, H)
+                if len(pts) >= 2:
+                    cv2.polylines(img, [_fx(pts)], True, col, thick, cv2.LINE_AA, _SHIFT)
         box = r.box
         if box is None and r.mask_file is None:
             box = r.region_box()
         if boxes and box is not None:
-            cv2.rectangle(img, (int(round(box.x)), int(round(box.y))),
-                          (int(round(box.x + box.w)) - 1, int(round(box.y + box.h)) - 1), col,
-                          thick, cv2.LINE_8)
+            _rectangle(img, box, col, thick)
         if parts:
             head, feet = r.head, r.feet
             rad = max(int(round(2 * k)), 2)
+            # marks entirely outside the image are not drawn (and would overflow OpenCV)
+            head = head if head is not None and _near_image(head, W, H) else None
+            feet = feet if feet is not None and _near_image(feet, W, H) else None
             if head is not None:
                 cv2.circle(img, (int(round(head[0])), int(round(head[1]))), rad, col, -1,
                            cv2.LINE_8)

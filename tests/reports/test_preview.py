@@ -221,3 +221,22 @@ def test_render_strip_cli(tmp_path):
     assert (out / f"strip_t{tid}.png").is_file()
     assert main(["render", str(gt), "--sequence", "synth:groups:0:384x288:40", "--frames",
                  "25:35", "--out", str(out), "--strip", "999", "-q"]) == 1
+
+
+def test_regions_far_outside_the_image_are_clipped_not_a_crash():
+    # a diverged track (coordinates ~1e10) used to raise cv2.error (int32 fixed point)
+    img = np.zeros((48, 64, 3), np.uint8)
+    far = [TargetRecord(0, 1, box=Box(-1e10, 10, 3e10, 10), ellipse=Ellipse(10, 10, 1e9, 5e8, 0.3),
+                        contour=Polygon(((0, 0), (1e12, 0), (0, 1e12))),
+                        occluded_regions=(Polygon(((0, 0), (1e9, 0), (0, 1e9))),),
+                        parts=(("head", 1e12, -1e12),)),
+           TargetRecord(0, 2, kind=Kind.GROUP, box=Box(-1e10, -1e10, 3e10, 3e10), members=(1,))]
+    out = draw_annotations(img, far, labels=False)
+    # the box's visible edges: rows 10 and 19 across the whole width
+    assert (out[10] != 0).any(axis=1).all() and (out[19] != 0).any(axis=1).all()
+    # the contour's visible edges are the image's top row and left column
+    assert (out[0] != 0).any(axis=1).all() and (out[:, 0] != 0).any(axis=1).all()
+    # the same box drawn without the far-away extras: identical rows 10 and 19
+    near = draw_annotations(img, [TargetRecord(0, 1, box=Box(-40, 10, 200, 10))],
+                            labels=False, ellipses=False)
+    np.testing.assert_array_equal(near[[10, 19]][:, 2:62], out[[10, 19]][:, 2:62])
