@@ -188,14 +188,8 @@ def build_parser():
     p = make_parser("hmtt-eval", DESCRIPTION)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     _add_score(sub)
-    for name in SUBCOMMAND_MODULES:
-        try:
-            mod = importlib.import_module(f"hmtt.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"hmtt.cli.{name}":
-                raise
-            continue  # that group of subcommands is not built yet
-        mod.register(sub)
+    for name in SUBCOMMAND_MODULES:  # all built: a missing one is an error, not a hidden command
+        importlib.import_module(f"hmtt.cli.{name}").register(sub)
     return p
 
 

@@ -95,3 +95,11 @@ def test_score_mot_against_a_zero_based_sequence(tmp_path, capsys):
     captured = capsys.readouterr()
     assert json.loads(captured.out)["MOTA"] == 1.0
     assert f"ground truth {mot} numbers its first frame 1" in captured.err
+
+
+def test_every_subcommand_is_registered(capsys):
+    # the subcommand modules are all built: none may silently drop out of the parser
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for sub in ("score", "run", "demo", "compare"):
+        assert f"    {sub} " in out, sub
