@@ -164,6 +164,7 @@ class Suite:
     sequences: tuple[SuiteSequence, ...]
     trackers: tuple[SuiteTracker, ...]
     evaluation: Any  # hmtt.evaluate.EvalConfig
+    compare_with: tuple[str, ...] | None = None  # the reference's rivals in "wins and loses"; None: all
 
     def select(self, *, trackers: Seq[str] | None = None,
                sequences: Seq[str] | None = None) -> "Suite":
@@ -183,7 +184,7 @@ class Suite:
 def _check_names(what: str, asked: Seq[str], valid: Seq[str], path: Path) -> None:
     bad = [a for a in asked if a not in valid]
     if bad:
-        raise HmttError(f"{path}: no {what} named {', '.join(map(repr, bad))}; the suite's "
+        raise ConfigError(f"{path}: no {what} named {', '.join(map(repr, bad))}; the suite's "
                         f"{what}s are {', '.join(valid)}.")
 
 
@@ -265,7 +266,8 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
         raise ConfigError(f"{p}: no such suite file") from exc
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
-    _keys(data, {"title", "reference", "root", "evaluation", "sequences", "trackers"}, str(p))
+    _keys(data, {"title", "reference", "compare_with", "root", "evaluation", "sequences",
+                 "trackers"}, str(p))
     if root is not None:
         base = Path(root)
     elif "root" in data:
@@ -325,8 +327,15 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from exc
     reference = _str(data, "reference", str(p)) or "hmtt"
+    compare_with = data.get("compare_with")
+    if compare_with is not None:
+        if not (isinstance(compare_with, list) and all(isinstance(c, str) for c in compare_with)):
+            raise ConfigError(f"{p}: 'compare_with' must be a list of tracker entry names. "
+                              f"Got {compare_with!r}.")
+        _check_names("tracker", compare_with, [t.name for t in trks], p)
+        compare_with = tuple(compare_with)
     return Suite(p, base, Path(shared_data), _str(data, "title", str(p)) or "hmtt benchmark",
-                 reference, tuple(seqs), tuple(trks), evaluation)
+                 reference, tuple(seqs), tuple(trks), evaluation, compare_with)
 
 
 # --------------------------------------------------------------------------- running
@@ -657,38 +666,44 @@ def _same(a: float, b: float) -> bool:
     return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
 
 
-def wins_and_losses(rows: Seq[Row], reference: str) -> dict[str, Any]:
+def wins_and_losses(rows: Seq[Row], reference: str,
+                    compare_with: Seq[str] | None = None) -> dict[str, Any]:
     """Where the ``reference`` tracker wins and loses, computed from the numbers.
 
-    Per sequence where the reference ran: ``wins`` (metrics where it has the best value, with
-    the runner-up), ``losses`` (metrics where another tracker is better: the best tracker
-    and both values), and ``versus``: for every other tracker, the metrics where the
-    reference is better, equal, worse. ``text`` holds one sentence per sequence.
+    Per sequence where the reference ran: ``wins`` (metrics where it has the best value
+    among itself and the ``compare_with`` trackers — default: every other tracker — with the
+    runner-up), ``losses`` (metrics where one of them is better: the best one and both
+    values), and ``versus``: for *every* other tracker (ablations included), the metrics
+    where the reference is better, equal, worse. ``text`` holds one sentence per sequence.
     """
-    best = best_per_metric(rows)
-    out: dict[str, Any] = {"reference": reference, "sequences": {}, "text": []}
-    for seq, per in best.items():
+    out: dict[str, Any] = {"reference": reference,
+                           "compared_with": None if compare_with is None else list(compare_with),
+                           "sequences": {}, "text": []}
+    for seq in dict.fromkeys(r.sequence for r in rows):
         ref = next((r for r in rows if r.sequence == seq and r.tracker == reference
                     and r.status == "ok"), None)
         if ref is None:
             continue
         others = [r for r in rows if r.sequence == seq and r.status == "ok" and r is not ref]
+        rivals = [r for r in others if compare_with is None or r.tracker in compare_with]
+        per = best_per_metric([ref, *rivals]).get(seq, {})
         wins, losses, versus = [], [], {}
         for m in METRICS:
             rv = ref.values.get(m.key)
-            if rv is None or m.key not in per:
+            if rv is None:
                 continue
-            cand = [(r.values.get(m.key), r.tracker) for r in others
+            cand = [(r.values.get(m.key), r.tracker) for r in rivals
                     if r.values.get(m.key) is not None]
-            if reference in per[m.key]["trackers"]:
-                if cand:
-                    rv2, rn = sorted(cand, key=lambda c: c[0], reverse=m.higher_better)[0]
-                    wins.append({"metric": m.key, "value": rv, "runner_up": rn,
-                                 "runner_up_value": rv2, "tie": _same(rv, rv2)})
-            else:
+            if cand and reference in per[m.key]["trackers"]:
+                rv2, rn = sorted(cand, key=lambda c: c[0], reverse=m.higher_better)[0]
+                wins.append({"metric": m.key, "value": rv, "runner_up": rn,
+                             "runner_up_value": rv2, "tie": _same(rv, rv2)})
+            elif cand:
                 losses.append({"metric": m.key, "value": rv,
                                "best": per[m.key]["trackers"], "best_value": per[m.key]["value"]})
-            for v, name in cand:
+            for v, name in ((r.values.get(m.key), r.tracker) for r in others):
+                if v is None:
+                    continue
                 d = versus.setdefault(name, {"better": [], "equal": [], "worse": []})
                 if _same(rv, v):
                     d["equal"].append(m.key)
@@ -696,6 +711,7 @@ def wins_and_losses(rows: Seq[Row], reference: str) -> dict[str, Any]:
                     d["better"].append(m.key)
                 else:
                     d["worse"].append(m.key)
+        others = rivals
         out["sequences"][seq] = {"wins": wins, "losses": losses, "versus": versus}
         label = {m.key: m.label for m in METRICS}
         parts = []
@@ -714,7 +730,7 @@ def wins_and_losses(rows: Seq[Row], reference: str) -> dict[str, Any]:
                 f"{label[lo['metric']]} ({_num(lo['value'])} vs {'/'.join(lo['best'])} "
                 f"{_num(lo['best_value'])})" for lo in losses))
         if not others:
-            parts.append("no other tracker ran")
+            parts.append("no tracker to compare with ran")
         out["text"].append(f"{seq}: {reference} " + "; ".join(parts or ["has no values"]) + ".")
     return out
 
@@ -753,7 +769,7 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
                      title=f"{suite.title}: {s.name}")
         seq_reports[s.name] = (folder / "report.html").relative_to(out).as_posix()
     best = best_per_metric(result.rows)
-    wl = wins_and_losses(result.rows, suite.reference)
+    wl = wins_and_losses(result.rows, suite.reference, suite.compare_with)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(_CSV_COLUMNS)
@@ -766,6 +782,7 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
     doc = {
         "title": suite.title, "suite": str(suite.path), "command": command,
         "reference": suite.reference, "shared_data": str(suite.shared_data),
+        "compare_with": None if suite.compare_with is None else list(suite.compare_with),
         "metrics": [{"key": m.key, "label": m.label, "source": m.path or "tracker summary",
                      "higher_is_better": m.higher_better, "description": m.description}
                     for m in METRICS],
@@ -791,7 +808,8 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
         rows=[r.to_json() for r in result.rows], skipped=result.skipped, best=best,
         summary_text=wl["text"], sequence_reports=seq_reports,
         evaluation=_plain_config(suite.evaluation),
-        versus={seq: d["versus"] for seq, d in wl["sequences"].items()})
+        versus={seq: d["versus"] for seq, d in wl["sequences"].items()},
+        compare_with=None if suite.compare_with is None else list(suite.compare_with))
     write_benchmark_report(files["report.html"], report, figures=figures)
     result.files = files
 

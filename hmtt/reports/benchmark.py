@@ -42,6 +42,7 @@ class BenchmarkReport:
     evaluation : the evaluation settings
     versus : ``{sequence: {other tracker: {"better"|"equal"|"worse": [metric keys]}}}`` —
         the reference against each other tracker
+    compare_with : the trackers "wins and loses" compares the reference with (None: all)
     """
 
     title: str
@@ -58,6 +59,7 @@ class BenchmarkReport:
     sequence_reports: Mapping[str, str] = field(default_factory=dict)
     evaluation: Mapping[str, object] = field(default_factory=dict)
     versus: Mapping[str, Mapping[str, Mapping[str, Sequence[str]]]] = field(default_factory=dict)
+    compare_with: Sequence[str] | None = None
 
 
 _CSS = """
@@ -181,9 +183,11 @@ def render_benchmark_report(data: BenchmarkReport, *, figures: bool = True) -> s
 
     w(f"<h2 id=\"wins\">Where {_e(data.reference)} wins and loses</h2>\n")
     if data.summary_text:
+        among = ("every other tracker" if data.compare_with is None
+                 else ", ".join(data.compare_with))
         w("<p class=\"note\">Computed from the table: per sequence, the metrics where the "
-          "reference tracker has the best value (with the runner-up) and those where another "
-          "tracker is better (with the best one).</p>\n<ul>\n")
+          f"reference tracker has the best value among itself and {_e(among)} (with the "
+          "runner-up) and those where one of them is better (with the best one).</p>\n<ul>\n")
         for t in data.summary_text:
             w(f"<li>{_e(t)}</li>\n")
         w("</ul>\n")

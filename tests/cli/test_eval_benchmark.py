@@ -316,7 +316,7 @@ def test_missing_suite_file(tmp_path, capsys):
 
 def test_project_suite():
     s = load_suite(ROOT / "evaluate" / "suite.toml", shared_data="/sd")
-    assert s.root == ROOT and s.reference == "hmtt"
+    assert s.root == ROOT and s.reference == "hmtt" and s.compare_with == ("pf", "baseline")
     assert [t.name for t in s.trackers] == ["hmtt", "no-bin-weighting", "no-abt-updating",
                                             "no-motion-cues", "combined-removal", "pf",
                                             "baseline", "llt"]
@@ -439,3 +439,29 @@ name = "ghost"
     # no successful run of the sequence: the earlier per-sequence comparison is removed
     assert not (out / "sequences" / "folder" / "report.html").exists()
     assert not (out / "sequences" / "folder" / "comparison.csv").exists()
+
+
+def test_wins_and_losses_against_chosen_rivals():
+    rows = [
+        _row("s", "hmtt", MOTA=0.5, IDF1=0.8, HOTA=0.6, permanently_broken_ids=0,
+             position_error=2.0, fps=10.0),
+        _row("s", "pf", MOTA=0.7, IDF1=0.9, HOTA=0.9, permanently_broken_ids=0,
+             position_error=1.0, fps=200.0),
+        _row("s", "baseline", MOTA=0.1, IDF1=0.2, HOTA=0.3, permanently_broken_ids=0,
+             position_error=5.0, fps=100.0),
+    ]
+    wl = wins_and_losses(rows, "hmtt", ["baseline"])
+    s = wl["sequences"]["s"]
+    assert [(w["metric"], w["tie"]) for w in s["wins"]] == [
+        ("MOTA", False), ("IDF1", False), ("HOTA", False), ("permanently_broken_ids", True),
+        ("position_error", False)]
+    assert [(lo["metric"], lo["best"]) for lo in s["losses"]] == [("fps", ["baseline"])]
+    assert set(s["versus"]) == {"pf", "baseline"}  # head to head with every tracker
+    assert s["versus"]["pf"]["worse"] == ["MOTA", "IDF1", "HOTA", "position_error", "fps"]
+    assert wl["text"][0].startswith("s: hmtt best in MOTA (0.5 vs baseline 0.1), IDF1 ")
+    assert wl["compared_with"] == ["baseline"]
+
+
+def test_compare_with_must_name_trackers(tmp_path):
+    with pytest.raises(ConfigError, match="no tracker named 'pff'"):
+        load_suite(_suite(tmp_path, 'compare_with = ["pff"]\n' + MIN))
