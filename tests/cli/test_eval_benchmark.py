@@ -94,8 +94,11 @@ def _rows(doc, status=None):
             if status is None or r["status"] == status}
 
 
-def test_help():
+def test_help(capsys):
     assert main(["benchmark", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "usage: hmtt-eval benchmark" in out and "--suite" in out and "--recordings" in out
+    assert main(["benchmark", "--suite", "evaluate/suite.toml"]) == 2  # --out is required
 
 
 def test_files_and_exit_code(bench):
