@@ -1,0 +1,68 @@
+"""Scenario tests of the full hierarchical tracker (issue 4) on synthetic scenes with exact
+ground truth, with tolerance bands. Kept short (one seed, truncated scenes); the full
+figures over seeds come from ``bench/bench_hlt_quality.py`` (docs/tracking.md)."""
+
+from __future__ import annotations
+
+import pytest
+
+from hmtt.annotations import EventKind, Kind
+from hmtt.datasets import synth
+from hmtt.evaluate import score
+from hmtt.evaluate.config import EvalConfig
+from hmtt.pipeline import run_hmtt, with_low_level
+
+
+def _run(scenario, n_frames):
+    scene = synth.generate(scenario, seed=0, n_frames=n_frames)
+    out = run_hmtt(scene, quiet=True)
+    s = score(scene.ground_truth(), with_low_level(out.result, out.low_level), EvalConfig())
+    per = {p["target"]: p for p in s.to_json_dict()["trajectory"]["per_target"]}
+    return out, s.to_json_dict(), per
+
+
+@pytest.fixture(scope="module")
+def groups():
+    # frames 0-159 of `groups`: 6 exits left; 3 and 4 enter together (group 1 from 24);
+    # 1 and 2 enter apart, meet (grouping 119-131) and walk together (group 2 from 132)
+    return _run("groups", 160)
+
+
+def test_groups_people_who_meet_keep_their_identities(groups):
+    out, d, per = groups
+    for target in (1, 2, 6):  # 1 and 2 through grouping and 28 frames of group, 6 exiting
+        assert per[target]["result_ids"] and len(per[target]["result_ids"]) == 1, per[target]
+        assert per[target]["permanently_broken"] == 0 and per[target]["temporarily_broken"] == 0
+    ids = {per[t]["result_ids"][0] for t in (1, 2, 6)}
+    assert len(ids) == 3  # three different trackers
+    # a handful of HLTs for the 6 people, not one per blob fragment
+    assert d["trajectory"]["hlt_targets"] <= 7
+    # 3 and 4 are one tracker until they split (after this excerpt): one of them is missed
+    assert d["MOTA"] > 0.2 and d["IDF1"] > 0.5, (d["MOTA"], d["IDF1"])
+
+
+def test_groups_group_tracker_and_grouped_events_near_the_ground_truth(groups):
+    out, d, per = groups
+    id1, id2 = per[1]["result_ids"][0], per[2]["result_ids"][0]
+    evs = out.result.events
+    grouped = [e for e in evs if e.kind == EventKind.GROUPED and e.targets[0] in (id1, id2)]
+    assert {e.targets[0] for e in grouped} == {id1, id2}
+    for e in grouped:  # ground truth: grouped from frame 132
+        assert abs(e.frame - 132) <= 5, e
+    # a group tracker with both as members, starting with them
+    groups_out = [r for r in out.result.records if r.kind == Kind.GROUP
+                  and {id1, id2} <= set(r.members)]
+    assert groups_out and abs(min(r.frame for r in groups_out) - 132) <= 5
+    exiting = [e for e in evs if e.kind == EventKind.EXITING and e.targets == (per[6]["result_ids"][0],)]
+    assert exiting and abs(exiting[0].frame - 26) <= 3  # ground truth: exiting 26-35
+
+
+def test_pf_crossing_identities_through_the_complete_occlusion():
+    # target 2 is completely hidden behind target 1 for frames 143-157, then they split
+    out, d, per = _run("pf-crossing", 180)
+    assert per[2]["permanently_broken"] == 0 and per[2]["temporarily_broken"] == 0
+    assert len(per[2]["result_ids"]) == 1
+    assert per[1]["permanently_broken"] <= 1
+    # target 2 is small and poorly segmented in the strong noise (measured: 23 of its 180
+    # frames matched at IoU 0.5); its one tracker must be there
+    assert per[2]["matched_frames"] >= 15
