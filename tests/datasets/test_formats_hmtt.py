@@ -197,3 +197,14 @@ def test_schema_errors_lists_every_violation_and_read_reports_the_first(tmp_path
     with pytest.raises(FormatError) as ei:
         load_annotation(p, "hmtt")
     assert (ei.value.line, ei.value.element) == (9, "record") and "triple" in str(ei.value)
+
+
+def test_format_of_a_utf16_document_is_detected(tmp_path):
+    # xmlsafe reads UTF-16 documents; detect_format used to fail on their wide bytes
+    ann = full_annotation()
+    text = hmtt_xml.to_bytes(ann).decode("utf-8").replace("encoding='UTF-8'", "encoding='UTF-16'")
+    assert "encoding='UTF-16'" in text
+    p = tmp_path / "wide.xml"
+    p.write_bytes(text.encode("utf-16"))  # with a BOM
+    assert detect_format(p) == "hmtt"
+    assert load_annotation(p) == ann

@@ -24,6 +24,7 @@ defaults to ``hmtt``. A writer returns the list of what the target format could 
 
 from __future__ import annotations
 
+import codecs
 import os
 import re
 from dataclasses import dataclass
@@ -82,6 +83,8 @@ def _spec(name: str) -> FormatSpec:
 
 
 _ROOT_RE = re.compile(rb"<([A-Za-z_][\w.\-]*)")
+_WIDE_BOMS = ((codecs.BOM_UTF32_LE, "utf-32-le"), (codecs.BOM_UTF32_BE, "utf-32-be"),
+              (codecs.BOM_UTF16_LE, "utf-16-le"), (codecs.BOM_UTF16_BE, "utf-16-be"))
 _HEAD_BYTES = 1 << 16
 
 
@@ -123,6 +126,10 @@ def detect_format(path: str | os.PathLike[str]) -> str:
             head = fh.read(_HEAD_BYTES)
     except OSError as exc:
         raise FormatError(f"cannot read file: {exc.strerror or exc}", path=str(p)) from None
+    for bom, codec in _WIDE_BOMS:  # UTF-16/32 XML (which xmlsafe reads): look at it as UTF-8
+        if head.startswith(bom):
+            head = head[len(bom):].decode(codec, errors="ignore").encode("utf-8")
+            break
     stripped = head.lstrip(b"\xef\xbb\xbf \t\r\n")
     if stripped.startswith(b"<"):
         tag = _root_tag(stripped)
