@@ -14,8 +14,10 @@ EnterExitCrossingPaths1front frames at 384×288 and upscaled to 768×576, side b
 * detection: segmentation + background updating + blobs + regions (Detector.update);
 * detection + LLT: the above and the Kalman bank (LowLevelTracker.update).
 
+Times are the process's CPU time (``--wall`` for wall-clock time), best of the runs.
 Frames are decoded once before timing (except for the decode row); the background model
-is trained before timing. Reported: frames per second (best of ``--repeat`` runs) and
+is trained before timing. The minimum blob area scales with the image area (120 px at
+384×288, 480 px at 768×576). Reported: frames per second (best of ``--repeat`` runs) and
 the ratio of our segmentation time to MOG2 + CC's.
 """
 
@@ -30,6 +32,7 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
@@ -44,12 +47,15 @@ ROOT = Path(__file__).resolve().parents[1]
 CAVIAR = ROOT.parent / "shared" / "data" / "caviar_EnterExitCrossingPaths1front" / "frames"
 
 
+CLOCK = time.process_time  # CPU time of this (single-threaded) process: robust on a shared machine
+
+
 def _best(fn, repeat: int) -> float:
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, CLOCK() - t0)
     return best
 
 
@@ -77,7 +83,10 @@ def _decode(data: bytes) -> np.ndarray:
 def bench(size: tuple[int, int], n: int, repeat: int) -> dict:
     jpegs = _jpegs(size, n)
     frames = [_decode(j) for j in jpegs]
-    cfg = DetectionConfig()
+    # the minimum blob area is in pixels: scale it with the image area so that the
+    # upscaled frames give the same blobs (and the LLT bank the same load)
+    base = DetectionConfig()
+    cfg = replace(base, min_blob_area=int(base.min_blob_area * size[0] * size[1] / (384 * 288)))
     det0 = Detector(cfg)
     det0.fit(frames)  # trained once (needs 70 frames), outside the timings
     model = det0.model
@@ -125,7 +134,11 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=150, help="frames per run (>= 70)")
     ap.add_argument("--repeat", type=int, default=3, help="runs per measurement (best kept)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--wall", action="store_true", help="wall-clock instead of CPU time")
     a = ap.parse_args(argv)
+    global CLOCK
+    if a.wall:
+        CLOCK = time.perf_counter
     if a.frames < 70:
         ap.error("--frames must be >= 70 (training + threshold windows)")
     cv2.setNumThreads(1)

@@ -154,6 +154,9 @@ class Workspace:
         return self._intensity[self._flip]
 
 
+_TILE_PIXELS = 1 << 16  # pixels per row tile (bounds the working set at large sizes; measured: 7.1 vs 8.3 ms at 768×576)
+
+
 def _segment(image: np.ndarray, model: BackgroundModel, previous_intensity: np.ndarray | None,
              diff_threshold: float, shadows_are_foreground: bool = False,
              ws: Workspace | None = None) -> tuple[Segmentation, _Internals]:
@@ -163,12 +166,30 @@ def _segment(image: np.ndarray, model: BackgroundModel, previous_intensity: np.n
     img = check_image(image, model.shape)
     if ws is None or ws.shape != model.shape:
         ws = Workspace(model.shape)
+    h, w = model.shape
+    intensity = ws.next_intensity()
+    cls = model.base_class.copy()
+    step = max(1, _TILE_PIXELS // max(w, 1))
+    for r0 in range(0, h, step):  # row tiles (a few dozen per frame), not a loop over pixels
+        _segment_rows(slice(r0, min(r0 + step, h)), img, model, ws, intensity, cls,
+                      previous_intensity, diff_threshold)
+    fg = (_FG_SHADOW_LUT if shadows_are_foreground else _FG_LUT)[cls]
+    seg = Segmentation(_readonly(cls), _readonly(fg))
+    return seg, _Internals(ws.planes, ws.alpha, ws.beta2, intensity)
+
+
+def _segment_rows(sl: slice, img: np.ndarray, model: BackgroundModel, ws: Workspace,
+                  intensity_full: np.ndarray, cls_full: np.ndarray,
+                  previous_intensity: np.ndarray | None, diff_threshold: float) -> None:
+    """Eq. 5.13 on the rows ``sl`` (every array below is a view of those rows)."""
     cfg = model.cfg
-    planes, u, alpha, beta2, tmp = ws.planes, ws.u, ws.alpha, ws.beta2, ws.tmp
-    np.copyto(planes, img.transpose(2, 0, 1), casting="unsafe")  # (3, H, W) float32
+    planes, u = ws.planes[:, sl], ws.u[:, sl]
+    alpha, beta2, tmp = ws.alpha[sl], ws.beta2[sl], ws.tmp[sl]
+    intensity, cls = intensity_full[sl], cls_full[sl]
+    np.copyto(planes, img[sl].transpose(2, 0, 1), casting="unsafe")  # (3, h, W) float32
     # u_c = I_c / σ_c;  α = Σ_c u_c m_c / D with m = μ/σ, D = ‖m‖²   (eq. 5.5)
-    np.multiply(planes, model.inv_std, out=u)
-    mw = model.mean_over_std_scaled
+    np.multiply(planes, model.inv_std[:, sl], out=u)
+    mw = model.mean_over_std_scaled[:, sl]
     np.multiply(u[0], mw[0], out=alpha)
     np.multiply(u[1], mw[1], out=tmp)
     alpha += tmp
@@ -181,14 +202,14 @@ def _segment(image: np.ndarray, model: BackgroundModel, previous_intensity: np.n
     np.multiply(u[2], u[2], out=tmp)
     beta2 += tmp
     np.multiply(alpha, alpha, out=tmp)
-    tmp *= model.chroma_norm2
+    tmp *= model.chroma_norm2[sl]
     beta2 -= tmp
-    intensity = ws.next_intensity()
     np.add(planes[0], planes[1], out=intensity)
     intensity += planes[2]
     intensity *= np.float32(1.0 / 3.0)
 
-    light, dark, inside, b1, b2 = ws.light, ws.dark, ws.inside, ws.b1, ws.b2
+    light, dark, inside = ws.light[sl], ws.dark[sl], ws.inside[sl]
+    b1, b2 = ws.b1[sl], ws.b2[sl]
     np.maximum(planes[0], planes[1], out=tmp)
     np.maximum(tmp, planes[2], out=tmp)
     np.greater(tmp, cfg.sensor_high, out=light)
@@ -199,44 +220,40 @@ def _segment(image: np.ndarray, model: BackgroundModel, previous_intensity: np.n
     np.logical_or(light, dark, out=inside)
     np.logical_not(inside, out=inside)
 
-    cls = model.base_class.copy()
-    np.logical_and(model.bcm_mask, ~inside, out=b1)
+    np.logical_and(model.bcm_mask[sl], ~inside, out=b1)
     np.copyto(cls, np.uint8(PixelClass.BB), where=b1)
     # thresholds are ±inf outside the BCM, so these rules only fire on BCM pixels
-    np.less(alpha, model.alpha_low, out=b1)
+    np.less(alpha, model.alpha_low[sl], out=b1)
     b1 &= inside
     np.copyto(cls, np.uint8(PixelClass.S), where=b1)
-    np.greater(alpha, model.alpha_high, out=b1)
+    np.greater(alpha, model.alpha_high[sl], out=b1)
     b1 &= inside
     np.copyto(cls, np.uint8(PixelClass.H), where=b1)
-    np.greater(beta2, model.beta2_max, out=b1)
+    np.greater(beta2, model.beta2_max[sl], out=b1)
     if cfg.shadow_min_brightness > 0:
         # Horprasert et al.'s lower bound: a cast shadow keeps some of the light; a pixel
         # much darker than that is foreground of the same hue (dark clothes on grey).
-        np.less(alpha, model.alpha_shadow_min, out=b2)
+        np.less(alpha, model.alpha_shadow_min[sl], out=b2)
         b1 |= b2
     b1 &= inside
     np.copyto(cls, np.uint8(PixelClass.FGC), where=b1)
-    np.less(alpha, model.alpha_dark, out=b1)
+    np.less(alpha, model.alpha_dark[sl], out=b1)
     b1 &= dark
     np.copyto(cls, np.uint8(PixelClass.DF), where=b1)
-    np.greater(alpha, model.alpha_light, out=b1)
+    np.greater(alpha, model.alpha_light[sl], out=b1)
     b1 &= light
     np.copyto(cls, np.uint8(PixelClass.LF), where=b1)
     if model.has_bim:
-        np.subtract(intensity, model.intensity_mean, out=tmp)
+        np.subtract(intensity, model.intensity_mean[sl], out=tmp)
         np.abs(tmp, out=tmp)
-        np.greater(tmp, model.intensity_tau, out=b1)
+        np.greater(tmp, model.intensity_tau[sl], out=b1)
         np.copyto(cls, np.uint8(PixelClass.FGI), where=b1)
     if model.has_unmodelled and previous_intensity is not None:
-        np.subtract(intensity, previous_intensity, out=tmp)
+        np.subtract(intensity, previous_intensity[sl], out=tmp)
         np.abs(tmp, out=tmp)
         np.greater(tmp, diff_threshold, out=b1)
-        b1 &= model.none_mask
+        b1 &= model.none_mask[sl]
         np.copyto(cls, np.uint8(PixelClass.UNMODELLED_MOVING), where=b1)
-    fg = (_FG_SHADOW_LUT if shadows_are_foreground else _FG_LUT)[cls]
-    seg = Segmentation(_readonly(cls), _readonly(fg))
-    return seg, _Internals(planes, alpha, beta2, intensity)
 
 
 def colourise(class_map: np.ndarray) -> np.ndarray:
