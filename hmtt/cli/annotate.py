@@ -21,13 +21,7 @@ def build_parser():
     p = make_parser("hmtt-annotate", DESCRIPTION)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMAND_MODULES:
-        try:
-            mod = importlib.import_module(f"hmtt.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"hmtt.cli.{name}":
-                raise
-            continue  # that group of subcommands is not built yet
-        mod.register(sub)
+        importlib.import_module(f"hmtt.cli.{name}").register(sub)
     return p
 
 
