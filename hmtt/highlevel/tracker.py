@@ -490,14 +490,21 @@ class HighLevelTracker:
 
     def _host(self, t) -> int | None:
         """The single HLT, tracked or lost for at most ``group_memory`` frames (it stays where
-        it was last seen), whose ellipse holds the LLT's centre, when exactly one does
+        it was last seen), whose ellipse (safety area while entering) holds the LLT's centre,
+        when exactly one does
         and no group tracker it is not a member of holds it too (the gate of multiple LLT
         correspondence, Fig. 5.50; a member splitting off its group is found here)."""
         x, y = t.ellipse.cx, t.ellipse.cy
         memory = self.config.group_memory
+
+        def region(h: _HLT) -> Ellipse:
+            # a target still entering grows and moves into the image fast: its safety area
+            return (safety_ellipse(h.ellipse, self.config.appearance)
+                    if h.scene == SceneStatus.ENTERING else h.ellipse)
+
         inside = [hid for hid, h in sorted(self._hlts.items()) if not h.is_group
                   and (h.tracked or h.lost_frames <= memory)
-                  and float(h.ellipse.normalised_radius2(x, y)) <= 1.0]
+                  and float(region(h).normalised_radius2(x, y)) <= 1.0]
         if len(inside) != 1:
             return None
         for g in self._hlts.values():
@@ -816,7 +823,8 @@ class HighLevelTracker:
             prev = h.scene
             h.scene = next_scene_status(prev, in_roi, in_border,
                                         confident_updates=h.confident_updates,
-                                        low_confidence_abt=(h.mode == Mode.ABT and not h.tracked),
+                                        low_confidence_abt=(h.mode == Mode.ABT and not h.tracked
+                                                            and prev != SceneStatus.ENTERING),
                                         cfg=cfg.scene)
             if h.scene == SceneStatus.EXITING and prev != SceneStatus.EXITING:
                 events.append(HLTEvent(EventKind.EXITING, self._frame, (hid,)))
