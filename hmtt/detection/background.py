@@ -516,8 +516,9 @@ class BackgroundUpdater:
         """
         m = self.model
         self._frames += 1
-        self._add(planes, intensity, bgc, sh, bgi, image,
-                  with_sh=(self._frames - 1) % self.cfg.update_stride == 0)
+        if (self._frames - 1) % self.cfg.update_background_stride == 0:
+            self._add(planes, intensity, bgc, sh, bgi, image,
+                      with_sh=(self._frames - 1) % self.cfg.update_stride == 0)
         if self._frames < self.cfg.update_window:
             return None
         new = self._estimate()

@@ -49,6 +49,7 @@ class DetectionConfig:
 
     # --- background updating, §5.3.4
     update_window: int = 50  # frames of segmentation results per model update; 0 disables updating (default)
+    update_background_stride: int = 1  # one background sample of the window every this many frames (default)
     update_stride: int = 4  # shadow/highlight samples of the window every this many frames (they serve slow global changes; default)
     update_min_fraction: float = 0.8  # share of the window a pixel must be background to be re-estimated (default)
 
@@ -84,6 +85,8 @@ class DetectionConfig:
         _check(self.frame_diff_threshold > 0,
                f"frame_diff_threshold must be > 0. Got {self.frame_diff_threshold}.")
         _check(self.update_window >= 0, f"update_window must be >= 0. Got {self.update_window}.")
+        _check(self.update_background_stride >= 1,
+               f"update_background_stride must be >= 1. Got {self.update_background_stride}.")
         _check(self.update_stride >= 1, f"update_stride must be >= 1. Got {self.update_stride}.")
         _check(0.0 < self.update_min_fraction <= 1.0,
                f"update_min_fraction must be in (0, 1]. Got {self.update_min_fraction}.")
