@@ -19,7 +19,8 @@ from typing import Any, TypeVar
 from hmtt._io import atomic_write_text
 from hmtt.errors import ConfigError
 
-__all__ = ["config_to_dict", "config_from_dict", "load_config", "save_config", "dumps_toml"]
+__all__ = ["config_to_dict", "config_from_dict", "load_config", "save_config", "dumps_toml",
+           "read_toml"]
 
 C = TypeVar("C")
 
@@ -156,15 +157,21 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
+    """Parse a TOML file; a missing or malformed file is a ConfigError naming it."""
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{p}: no such {what}") from exc
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
+
+
 def load_config(cls: type[C], path: str | Path) -> C:
     """Read ``cls`` from a TOML file; errors name the file and the key."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{p}: no such file") from exc
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
+    data = read_toml(p)
     try:
         return config_from_dict(cls, data)
     except ConfigError as exc:

@@ -72,20 +72,13 @@ def _load_pipeline_config(config: Any) -> PipelineConfig:
     if isinstance(config, PipelineConfig):
         return config
     if isinstance(config, (str, Path)):
-        import tomllib
-
-        from hmtt.config import config_from_dict
+        from hmtt.config import config_from_dict, read_toml
         from hmtt.detection.config import DetectionConfig
         from hmtt.highlevel.config import HighLevelConfig
         from hmtt.lowlevel.config import LowLevelConfig
 
         p = Path(config)
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except FileNotFoundError as exc:
-            raise ConfigError(f"{p}: no such file") from exc
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
+        data = read_toml(p)
         unknown = sorted(set(data) - {"detection", "lowlevel", "highlevel"})
         if unknown:
             raise ConfigError(f"{p}: unknown table(s) {unknown}; valid tables are "

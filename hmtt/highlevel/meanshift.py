@@ -120,13 +120,9 @@ def weighted_model(model: np.ndarray, weights: np.ndarray) -> np.ndarray:
 def basin(ellipse: Ellipse, width: int, height: int, margin: float) -> tuple[int, int, int, int]:
     """Basin of attraction (§5.5.6.2): the ellipse's bounding rectangle plus
     ``margin·max(h, w)`` on every side, clipped to the image; ``(x0, y0, x1, y1)`` ints."""
-    bb = ellipse.bounding_box()
-    m = margin * max(ellipse.major, ellipse.minor)
-    x0 = max(int(math.floor(bb.x - m)), 0)
-    y0 = max(int(math.floor(bb.y - m)), 0)
-    x1 = min(int(math.ceil(bb.x + bb.w + m)) + 1, width)
-    y1 = min(int(math.ceil(bb.y + bb.h + m)) + 1, height)
-    return x0, y0, max(x0, x1), max(y0, y1)
+    from hmtt.highlevel.target_model import crop_box
+
+    return crop_box(ellipse, width, height, margin)
 
 
 def mean_shift(bins: np.ndarray, model: np.ndarray, ellipse: Ellipse, *,
