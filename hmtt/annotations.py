@@ -34,10 +34,22 @@ __all__ = [
     "Annotation",
     "Attrs",
     "attrs",
+    "frame_runs",
 ]
 
 Attrs = tuple[tuple[str, str], ...]
 """Free attributes: sorted ``(name, value)`` string pairs (hashable, deterministic)."""
+
+
+def frame_runs(frames: Iterable[int]) -> list[tuple[int, int]]:
+    """Maximal runs of consecutive frame numbers in a sorted sequence, as ``(first, last)``."""
+    out: list[tuple[int, int]] = []
+    for f in frames:
+        if out and f == out[-1][1] + 1:
+            out[-1] = (out[-1][0], f)
+        else:
+            out.append((f, f))
+    return out
 
 
 def attrs(mapping: Mapping[str, object] | Iterable[tuple[str, object]] | None = None) -> Attrs:

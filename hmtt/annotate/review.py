@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hmtt.annotate.edits import absent_frames
-from hmtt.annotations import Annotation, EventKind, Kind, Source
+from hmtt.annotations import Annotation, EventKind, Kind, Source, frame_runs
 from hmtt.errors import AnnotationError
 from hmtt.geometry import iou_boxes
 
@@ -92,14 +92,6 @@ def _at_border(box, W: int, H: int) -> bool:
     return x1 <= 1.0 or y1 <= 1.0 or x2 >= W - 1.0 or y2 >= H - 1.0
 
 
-def _runs(frames: list[int]) -> list[tuple[int, int]]:
-    out: list[tuple[int, int]] = []
-    for f in frames:
-        if out and f == out[-1][1] + 1:
-            out[-1] = (out[-1][0], f)
-        else:
-            out.append((f, f))
-    return out
 
 
 def review(ann: Annotation, config: ReviewConfig | None = None) -> list[Issue]:
@@ -126,7 +118,7 @@ def review(ann: Annotation, config: ReviewConfig | None = None) -> list[Issue]:
                                         f"(box size {size:.0f} px): an id switch?"))
             if b.frame > a.frame + 1:
                 missing = [f for f in range(a.frame + 1, b.frame) if f not in marked]
-                for f0, f1 in _runs(missing):
+                for f0, f1 in frame_runs(missing):
                     issues.append(Issue("unmarked-gap", "warning", f0, (t.target_id,), t.kind,
                                         f"{who} has no record in frames {f0}-{f1} and no "
                                         "outside mark (interpolate, or mark it outside)",
@@ -149,7 +141,7 @@ def review(ann: Annotation, config: ReviewConfig | None = None) -> list[Issue]:
                                             "the image"))
         if cfg.report_unreviewed:
             frames = [r.frame for r in track if r.source == Source.TRACKER]
-            for f0, f1 in _runs(frames):
+            for f0, f1 in frame_runs(frames):
                 issues.append(Issue("unreviewed", "info", f0, (t.target_id,), t.kind,
                                     f"{who}: tracker-made records in frames {f0}-{f1} to "
                                     "review (accept them when right)", end_frame=f1))

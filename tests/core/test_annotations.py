@@ -51,3 +51,10 @@ def test_event_validation_and_attrs():
     with pytest.raises(AnnotationError, match="before the start"):
         Event("occluded", 5, end_frame=3)
     assert attrs({"b": 2, "a": "x"}) == (("a", "x"), ("b", "2"))
+
+
+def test_frame_runs():
+    from hmtt.annotations import frame_runs
+
+    assert frame_runs([]) == []
+    assert frame_runs([3, 4, 5, 8, 10, 11]) == [(3, 5), (8, 8), (10, 11)]

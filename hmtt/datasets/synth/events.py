@@ -61,7 +61,7 @@ from typing import Mapping, Sequence
 import cv2
 import numpy as np
 
-from hmtt.annotations import Event, EventKind, Kind, Source, TargetRecord, attrs
+from hmtt.annotations import Event, EventKind, Kind, Source, TargetRecord, attrs, frame_runs
 from hmtt.geometry import Box, Ellipse, Mask, ellipse_from_mask
 
 __all__ = ["EventConfig", "PersonGeom", "GroupState", "EventResult", "derive_events",
@@ -190,15 +190,6 @@ def _components(nodes: Sequence[int], edges: set[tuple[int, int]]) -> list[tuple
     return sorted((tuple(c) for c in comps.values()), key=lambda c: c[0])
 
 
-def _stretches(frames: Sequence[int]) -> list[tuple[int, int]]:
-    """Maximal runs of consecutive integers in a sorted sequence, as (first, last)."""
-    out: list[tuple[int, int]] = []
-    for f in frames:
-        if out and f == out[-1][1] + 1:
-            out[-1] = (out[-1][0], f)
-        else:
-            out.append((f, f))
-    return out
 
 
 def derive_events(frames: Sequence[Mapping[int, PersonGeom]],
@@ -298,17 +289,17 @@ def derive_events(frames: Sequence[Mapping[int, PersonGeom]],
     all_ids = sorted({i for g in frames for i in g})
     for i in all_ids:
         present = [t for t in range(n) if i in frames[t]]
-        for a, b in _stretches(present):
+        for a, b in frame_runs(present):
             inside = [t for t in range(a, b + 1) if frames[t][i].inside]
             outside = [t for t in range(a, b + 1) if not frames[t][i].inside]
-            for s, e in _stretches(outside):
+            for s, e in frame_runs(outside):
                 if s == a:
                     events.append(Event(EventKind.ENTERING, s, (i,), end_frame=e))
                 elif inside and inside[0] < s:
                     events.append(Event(EventKind.EXITING, s, (i,), end_frame=e))
     # interaction events
     for (i, j), fr in sorted(grouping_frames.items()):
-        for s, e in _stretches(fr):
+        for s, e in frame_runs(fr):
             events.append(Event(EventKind.GROUPING, s, (i, j), end_frame=e))
     gids = sorted({g for st in group_states for g in st})
     for gid in gids:
@@ -323,7 +314,7 @@ def derive_events(frames: Sequence[Mapping[int, PersonGeom]],
                     st = group_states[t][gid]
                     if i in st.members and ((i in st.splitting) == (kind == EventKind.SPLITTING)):
                         fr.append(t)
-                for s, e in _stretches(fr):
+                for s, e in frame_runs(fr):
                     partners = tuple(m for m in group_states[s][gid].members if m != i)
                     events.append(Event(kind, s, (i,), partners, group=gid, end_frame=e))
         if last + 1 < n:
@@ -332,7 +323,7 @@ def derive_events(frames: Sequence[Mapping[int, PersonGeom]],
                 events.append(Event(EventKind.DISSOLVING, last + 1, final, group=gid))
     # occlusion events
     for i, fr in sorted(occluded_frames.items()):
-        for s, e in _stretches(fr):
+        for s, e in frame_runs(fr):
             partners = tuple(sorted({o for t in range(s, e + 1) for o in occluders_at[(i, t)]}))
             worst = max(hidden_at[(i, t)] for t in range(s, e + 1))
             events.append(Event(EventKind.OCCLUDED, s, (i,), partners, end_frame=e,
