@@ -46,6 +46,7 @@ from hmtt.highlevel.scene import (SceneStatus, next_scene_status, occlusion_stat
                                   region_fractions)
 from hmtt.highlevel.target_model import ring_histograms, target_histograms
 
+_OBS_VAR = 4.0  # pixels², observation noise of a blob centre added to an LLT's position covariance
 _AREA_MEMORY = 30  # frames of observed areas kept per HLT (split detection, Fig. 5.45)
 _CUT_SHARE = 0.95  # share inside given to a silhouette cut by the image border (not completely inside)
 _INSIDE_SHARE = 0.97  # an ellipse with less of its area rasterised in the image sticks out of it
@@ -460,7 +461,7 @@ class HighLevelTracker:
     def _split_parent(self, t, mask: Mask) -> int | None:
         """The single HLT in MBT this confirmed LLT splits off (Fig. 5.45): one not in
         interaction with others, whose safety area holds the LLT's centre, whose current
-        observation is another blob, and whose observed area was recently at least
+        observation is another blob standing beside this person-sized one, and whose observed area was recently at least
         ``split_min_area`` larger than now by the new part's size (it was following several
         people) — or whose ellipse still holds the new part of a substantial size."""
         cfg = self.config
@@ -469,8 +470,10 @@ class HighLevelTracker:
             if h.is_group or not h.observed or h.pool is None or h.interaction.is_grouped \
                     or h.interaction.is_grouping or not h.areas:
                 continue
-            if not self._apart(t, h):
+            if not self._apart(t, h) or not self._side_by_side(mask, h.mask):
                 continue
+            if mask.area < cfg.min_hlt_area * self._roi.size:
+                continue  # not person-sized: a fragment
             inside = float(h.ellipse.normalised_radius2(x, y)) <= 1.0
             near = float(safety_ellipse(h.ellipse, cfg.appearance).normalised_radius2(x, y)) <= 1.0
             peak, now = max(h.areas), h.areas[-1]
@@ -479,6 +482,18 @@ class HighLevelTracker:
             if near and peak - now >= 0.5 * mask.area and mask.area >= cfg.split_min_area * peak:
                 return hid
         return None
+
+    @staticmethod
+    def _side_by_side(a: Mask, b: Mask | None) -> bool:
+        """Whether two silhouettes stand side by side rather than one above the other: their
+        horizontal extents overlap by less than half the narrower one. People are upright,
+        so a part of the same person cut off by the segmentation (head, legs) lies within
+        the person's horizontal extent, while a person splitting off a group moves aside."""
+        if b is None or a.area == 0 or b.area == 0:
+            return True
+        ba, bb = a.bounding_box(), b.bounding_box()
+        overlap = min(ba.x + ba.w, bb.x + bb.w) - max(ba.x, bb.x)
+        return overlap < 0.5 * min(ba.w, bb.w)
 
     def _attach(self, h: _HLT, t, image, foreground) -> None:
         """Make LLT ``t`` one of ``h``'s low-level trackers; MBT from it unless ``h`` already
@@ -490,8 +505,9 @@ class HighLevelTracker:
 
     def _host(self, t) -> int | None:
         """The single HLT, tracked or lost for at most ``group_memory`` frames (it stays where
-        it was last seen), whose ellipse (safety area while entering) holds the LLT's centre,
-        when exactly one does
+        it was last seen), whose ellipse (its safety area while entering) holds the LLT's
+        centre
+        or whose centre lies in the LLT's position gate, when exactly one does
         and no group tracker it is not a member of holds it too (the gate of multiple LLT
         correspondence, Fig. 5.50; a member splitting off its group is found here)."""
         x, y = t.ellipse.cx, t.ellipse.cy
@@ -502,9 +518,21 @@ class HighLevelTracker:
             return (safety_ellipse(h.ellipse, self.config.appearance)
                     if h.scene == SceneStatus.ENTERING else h.ellipse)
 
+        # the new LLT's position gate (its covariance plus the observation noise, χ²₂ at the
+        # correspondence confidence): an HLT whose centre falls in it corresponds (Fig. 5.50)
+        from scipy.stats import chi2
+
+        P = t.covariance[np.ix_([0, 2], [0, 2])] + np.eye(2) * _OBS_VAR
+        Pinv = np.linalg.inv(P)
+        gate2 = chi2.ppf(self.config.association.llt_confidence, 2)
+
+        def in_gate(h: _HLT) -> bool:
+            d = np.array([h.ellipse.cx - x, h.ellipse.cy - y])
+            return float(d @ Pinv @ d) <= gate2
+
         inside = [hid for hid, h in sorted(self._hlts.items()) if not h.is_group
                   and (h.tracked or h.lost_frames <= memory)
-                  and float(region(h).normalised_radius2(x, y)) <= 1.0]
+                  and (float(region(h).normalised_radius2(x, y)) <= 1.0 or in_gate(h))]
         if len(inside) != 1:
             return None
         for g in self._hlts.values():
