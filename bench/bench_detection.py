@@ -14,6 +14,9 @@ EnterExitCrossingPaths1front frames at 384×288 and upscaled to 768×576, side b
 * detection: segmentation + background updating + blobs + regions (Detector.update);
 * detection + LLT: the above and the Kalman bank (LowLevelTracker.update).
 
+The three-way comparison (decode only, MOG2 + CC, ours = detection + LLT) is printed as
+time-per-frame ratios, with the issue's targets (≥ 200 fps at 384×288, ≥ 50 at 768×576).
+
 Times are the process's CPU time (``--wall`` for wall-clock time), best of the runs.
 Frames are decoded once before timing (except for the decode row); the background model
 is trained before timing. The minimum blob area scales with the image area (120 px at
@@ -46,6 +49,8 @@ from hmtt.lowlevel.tracker import LowLevelTracker  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 CAVIAR = ROOT.parent / "shared" / "data" / "caviar_EnterExitCrossingPaths1front" / "frames"
 
+
+TARGET_FPS = {"384x288": 200, "768x576": 50}  # issue 3: detection + LLT on one core
 
 CLOCK = time.process_time  # CPU time of this (single-threaded) process: robust on a shared machine
 
@@ -126,7 +131,9 @@ def bench(size: tuple[int, int], n: int, repeat: int) -> dict:
     return {"size": f"{size[0]}x{size[1]}", "frames": n, "fps": fps,
             "segmentation_time_over_mog2_cc": round(times["segmentation"] / times["mog2_cc"], 3),
             "detection_llt_time_over_mog2_cc": round(times["detection_llt"] / times["mog2_cc"], 3),
-            "detection_llt_time_over_decode": round(times["detection_llt"] / times["decode"], 3)}
+            "detection_llt_time_over_decode": round(times["detection_llt"] / times["decode"], 3),
+            "mog2_cc_time_over_decode": round(times["mog2_cc"] / times["decode"], 3),
+            "target_fps": TARGET_FPS.get(f"{size[0]}x{size[1]}")}
 
 
 def main(argv=None) -> int:
@@ -147,11 +154,22 @@ def main(argv=None) -> int:
         print(json.dumps(rows, indent=2))
         return 0
     keys = ["decode", "mog2_cc", "segmentation", "detection", "detection_llt"]
-    print(f"{'size':>9} " + " ".join(f"{k:>14}" for k in keys) + "   seg/MOG2  det+LLT/MOG2")
+    print("frames per second (one core, " + ("wall" if a.wall else "CPU") + " time, best of "
+          f"{a.repeat} runs of {a.frames} frames)")
+    print(f"{'size':>9} " + " ".join(f"{k:>14}" for k in keys))
     for r in rows:
-        print(f"{r['size']:>9} " + " ".join(f"{r['fps'][k]:>10.1f} fps" for k in keys)
-              + f"   {r['segmentation_time_over_mog2_cc']:>8.2f}  "
-              f"{r['detection_llt_time_over_mog2_cc']:>12.2f}")
+        print(f"{r['size']:>9} " + " ".join(f"{r['fps'][k]:>10.1f} fps" for k in keys))
+    print("\nthree-way comparison: time per frame relative to MOG2 + CC and to decoding only")
+    print(f"{'size':>9} {'ours':>14} {'ours/MOG2+CC':>13} {'ours/decode':>12} "
+          f"{'seg/MOG2+CC':>12} {'MOG2+CC/decode':>15} {'target':>7} {'met':>4}")
+    for r in rows:
+        target = TARGET_FPS.get(r["size"])
+        ours = r["fps"]["detection_llt"]
+        print(f"{r['size']:>9} {ours:>10.1f} fps {r['detection_llt_time_over_mog2_cc']:>13.2f} "
+              f"{r['detection_llt_time_over_decode']:>12.2f} "
+              f"{r['segmentation_time_over_mog2_cc']:>12.2f} "
+              f"{r['mog2_cc_time_over_decode']:>15.2f} {target or '-':>7} "
+              f"{('yes' if target and ours >= target else 'no') if target else '-':>4}")
     return 0
 
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 from enum import IntEnum
 from typing import Iterable
 
+import cv2
 import numpy as np
 
 from hmtt.detection.classes import PixelClass
@@ -437,6 +438,10 @@ def estimate_thresholds(model: BackgroundModel, frames: Iterable[np.ndarray],
 
 _PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
+# float32 sums of products of 8-bit values are exact integers up to 2**24: a window of at
+# most this many samples per pixel can use float32 accumulators (255² · 258 < 2**24).
+_EXACT_FLOAT32_SAMPLES = (1 << 24) // (255 * 255)
+
 
 def _bcm_distortion_scales(cov: np.ndarray, mean: np.ndarray, std: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray]:
@@ -450,18 +455,46 @@ def _bcm_distortion_scales(cov: np.ndarray, mean: np.ndarray, std: np.ndarray
     """
     out_shape = np.shape(mean)[:-1]
     cov = np.asarray(cov, float).reshape(-1, 3, 3)
-    mean = np.asarray(mean, float).reshape(-1, 3)
-    std = np.asarray(std, float).reshape(-1, 3)
+    var = np.ascontiguousarray(np.diagonal(cov, axis1=1, axis2=2).T)
+    cross = np.stack([cov[:, c, (c + 1) % 3] for c in range(3)])
+    a, b = _distortion_scales_planar(var, cross, np.asarray(mean, float).reshape(-1, 3).T,
+                                     np.asarray(std, float).reshape(-1, 3).T)
+    return a.reshape(out_shape), b.reshape(out_shape)
+
+
+def _distortion_scales_planar(var: np.ndarray, cross: np.ndarray, mean: np.ndarray,
+                              std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The closed form of :func:`_bcm_distortion_scales` on channel planes.
+
+    Parameters
+    ----------
+    var : (3, K) float64, the covariance diagonal Σ_cc
+    cross : (3, K) float64, Σ_01, Σ_12, Σ_20 (``cross[c] = Σ_{c, c+1 mod 3}``)
+    mean, std : (3, K) float64, the model's μ and σ
+
+    Returns
+    -------
+    a, b : (K,) float64, ``sqrt(wᵀ Σ w)`` and ``sqrt(tr(B Σ Bᵀ))``
+    """
     m = mean / std
-    den = np.sum(m * m, axis=-1)
+    den = m[0] * m[0] + m[1] * m[1] + m[2] * m[2]
     den_safe = np.where(den > 0, den, 1.0)
-    w = (mean / (std * std)) / den_safe[:, None]
-    sw = np.einsum("kij,kj->ki", cov, w)  # Σ w, (K, 3)
-    a2 = np.sum(w * sw, axis=-1)
-    diag = np.diagonal(cov, axis1=1, axis2=2)
-    b2 = np.sum(diag / (std * std), axis=-1) - 2.0 * np.sum(m / std * sw, axis=-1) + a2 * den
-    return (np.sqrt(np.maximum(a2, 0.0)).reshape(out_shape),
-            np.sqrt(np.maximum(b2, 0.0)).reshape(out_shape))
+    w = mean / (std * std) / den_safe
+    a2 = np.zeros_like(den)
+    b2 = np.zeros_like(den)
+    for c in range(3):
+        n1, n2 = (c + 1) % 3, (c + 2) % 3
+        # (Σ w)_c = Σ_cc w_c + Σ_{c,c+1} w_{c+1} + Σ_{c-1,c} w_{c-1}
+        sw = var[c] * w[c] + cross[c] * w[n1] + cross[n2] * w[n2]
+        a2 += w[c] * sw
+        b2 += var[c] / (std[c] * std[c]) - 2.0 * (m[c] / std[c]) * sw
+    b2 += a2 * den
+    return np.sqrt(np.maximum(a2, 0.0)), np.sqrt(np.maximum(b2, 0.0))
+
+
+def _mask8(mask: np.ndarray) -> np.ndarray:
+    """A bool (H, W) mask as the contiguous uint8 0/1 view OpenCV's masked ops take."""
+    return np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
 
 
 class BackgroundUpdater:
@@ -479,45 +512,47 @@ class BackgroundUpdater:
     Only the first and second moments of the colour are accumulated per pixel; a and b of
     the new model follow from them in closed form (:func:`_bcm_distortion_scales`), exactly
     as the training would compute them from the same samples.
+
+    The moments are raw sums of the 8-bit colour, Σ I_c, Σ I_c² and the cross products
+    Σ I_0 I_1, Σ I_1 I_2, Σ I_2 I_0, taken with OpenCV's masked ``accumulate*`` from the
+    segmentation's colour planes (one pass per sum, no temporaries). They
+    are integers, exact in float32 for up to 258 samples (float64 accumulators beyond); the
+    covariance ``E[II] − E[I]E[I]`` is formed in float64 at the end of the window. BgC and
+    BgI pixels are disjoint (a pixel has one model), so one set of sums serves both: the
+    BIM intensity moments follow from the colour ones (``I^I = (R + G + B)/3``).
     """
 
     def __init__(self, model: BackgroundModel) -> None:
         self.model = model
         self.cfg = model.cfg
         h, w = model.shape
-        self._n = 0  # BgC / BIM samples taken (every frame)
+        self._n = 0  # BgC / BgI samples taken (every update_background_stride-th frame)
         self._n_sh = 0  # S/H samples taken (every update_stride-th frame)
-        # [0]: BgC samples, [1]: S/H samples
-        self._cnt = np.zeros((2, h, w), np.float32)
-        self._sd = np.zeros((2, 3, h, w), np.float32)  # Σ d, d = I − μ (old model)
-        self._sdd = np.zeros((2, 6, h, w), np.float32)  # Σ d_i d_j for the pairs of _PAIRS
-        self._icnt = np.zeros((h, w), np.float32)
-        self._isd = np.zeros((h, w), np.float32)
-        self._isd2 = np.zeros((h, w), np.float32)
+        dt = np.float32 if self.cfg.update_window <= _EXACT_FLOAT32_SAMPLES else np.float64
+        # [0]: BgC ∪ BgI samples, [1]: S/H samples; channel planes (3, H, W)
+        self._cnt = np.zeros((2, h, w), np.float32)  # samples per pixel
+        self._s1 = np.zeros((2, 3, h, w), dt)  # Σ I_c
+        self._s2 = np.zeros((2, 3, h, w), dt)  # Σ I_c²
+        self._sx = np.zeros((2, 3, h, w), dt)  # Σ I_c I_(c+1 mod 3)
         self._none_idx = np.flatnonzero(model.none_mask.ravel())
         self._none_samples: list[np.ndarray] = []
-        self._d = np.empty((3, h, w), np.float32)
-        self._dev = np.empty((3, h, w), np.float32)
-        self._tmp = np.empty((h, w), np.float32)
         self._frames = 0  # frames seen in this window
 
-    def accumulate(self, planes: np.ndarray, intensity: np.ndarray, bgc: np.ndarray,
-                   sh: np.ndarray, bgi: np.ndarray, image: np.ndarray) -> BackgroundModel | None:
+    def accumulate(self, planes: np.ndarray, bgc: np.ndarray, sh: np.ndarray,
+                   bgi: np.ndarray) -> BackgroundModel | None:
         """Add one segmented frame; returns the new model at the end of a window, else None.
 
         Parameters
         ----------
-        planes : (3, H, W) float32, the frame's RGB planes
-        intensity : (H, W) float32, (R + G + B)/3
+        planes : (3, H, W) float32, the frame's RGB planes (8-bit values, as the
+            segmentation's internals hold them)
         bgc : (H, W) bool, pixels classed BgC
         sh : (H, W) bool, pixels classed S or H
         bgi : (H, W) bool, pixels classed BgI
-        image : (H, W, 3) uint8, the frame (for unmodelled pixels)
         """
-        m = self.model
         self._frames += 1
         if (self._frames - 1) % self.cfg.update_background_stride == 0:
-            self._add(planes, intensity, bgc, sh, bgi, image,
+            self._add(np.asarray(planes, np.float32), bgc, sh, bgi,
                       with_sh=(self._frames - 1) % self.cfg.update_stride == 0)
         if self._frames < self.cfg.update_window:
             return None
@@ -525,29 +560,36 @@ class BackgroundUpdater:
         self.__init__(new)
         return new
 
-    def _add(self, planes: np.ndarray, intensity: np.ndarray, bgc: np.ndarray, sh: np.ndarray,
-             bgi: np.ndarray, image: np.ndarray, with_sh: bool) -> None:
-        m = self.model
-        dev, d, tmp = self._dev, self._d, self._tmp
-        np.subtract(planes, m.mean_planes, out=dev)
+    def _add(self, planes: np.ndarray, bgc: np.ndarray, sh: np.ndarray, bgi: np.ndarray,
+             with_sh: bool) -> None:
+        absorbed = np.logical_or(bgc, bgi) if self.model.has_bim else bgc
         # the S/H statistics only serve slow global illumination changes: sampled sparsely
-        for s, mask in enumerate((bgc, sh) if with_sh else (bgc,)):
-            np.multiply(dev, mask[None], out=d)  # masked deviations (0 where not absorbed)
-            self._sd[s] += d
-            for k, (i, j) in enumerate(_PAIRS):
-                np.multiply(d[i], d[j], out=tmp)
-                self._sdd[s, k] += tmp
-            self._cnt[s] += mask
-        np.subtract(intensity, m.intensity_mean, out=tmp)
-        tmp *= bgi
-        self._isd += tmp
-        tmp *= tmp
-        self._isd2 += tmp
-        self._icnt += bgi
+        for s, mask in enumerate((absorbed, sh) if with_sh else (absorbed,)):
+            m8 = _mask8(mask)
+            for c in range(3):
+                p = planes[c]
+                cv2.accumulate(p, self._s1[s, c], m8)
+                cv2.accumulateSquare(p, self._s2[s, c], m8)
+                cv2.accumulateProduct(p, planes[(c + 1) % 3], self._sx[s, c], m8)
+            np.add(self._cnt[s], m8, out=self._cnt[s])
         if self._none_idx.size:
-            self._none_samples.append(image.reshape(-1, 3)[self._none_idx].copy())
+            self._none_samples.append(
+                planes.reshape(3, -1)[:, self._none_idx].T.astype(np.uint8))
         self._n += 1
         self._n_sh += int(with_sh)
+
+    def _moments(self, s: int, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mean, variances and cross covariances (each (3, K) float64 channel planes; cross
+        ``[c] = Σ_{c, c+1 mod 3}``) of the samples of set ``s`` at the pixels ``sel``."""
+        n = np.maximum(self._cnt[s][sel].astype(np.float64), 1.0)
+
+        def planes(acc: np.ndarray) -> np.ndarray:
+            return acc[:, sel].astype(np.float64) / n
+
+        mean, e2, ex = planes(self._s1[s]), planes(self._s2[s]), planes(self._sx[s])
+        var = e2 - mean * mean
+        cross = ex - mean * mean[[1, 2, 0]]  # Σ_{c,c+1} = E[I_c I_c+1] − E[I_c] E[I_c+1]
+        return mean, var, cross
 
     def _estimate(self) -> BackgroundModel:
         m, cfg = self.model, self.cfg
@@ -561,27 +603,22 @@ class BackgroundUpdater:
         for s, upd in enumerate((upd_bg, upd_sh)):
             if not upd.any():
                 continue
-            n = self._cnt[s][upd].astype(np.float64)[:, None]
-            ed = self._sd[s][:, upd].T.astype(np.float64) / n  # (K, 3)
-            edd = self._sdd[s][:, upd].T.astype(np.float64) / n  # (K, 6)
-            cov = np.empty((len(n), 3, 3))
-            for k, (i, j) in enumerate(_PAIRS):
-                cov[:, i, j] = cov[:, j, i] = edd[:, k] - ed[:, i] * ed[:, j]
-            new_mean = m.mean[upd].astype(np.float64) + ed
-            new_std = np.maximum(np.sqrt(np.maximum(np.diagonal(cov, axis1=1, axis2=2), 0.0)),
-                                 cfg.sigma_floor)
-            a_new, b_new = _bcm_distortion_scales(cov, new_mean, new_std)
-            mean[upd] = new_mean
-            std[upd] = new_std
+            new_mean, var, cross = self._moments(s, upd)
+            new_std = np.maximum(np.sqrt(np.maximum(var, 0.0)), cfg.sigma_floor)
+            a_new, b_new = _distortion_scales_planar(var, cross, new_mean, new_std)
+            mean[upd] = new_mean.T
+            std[upd] = new_std.T
             a[upd] = np.maximum(a_new, cfg.brightness_floor)
             b[upd] = np.maximum(b_new, cfg.chroma_floor)
-        iupd = m.bim_mask & (self._icnt >= need)
-        icnt = np.maximum(self._icnt, 1.0)
-        idm = self._isd / icnt
         imean = m.intensity_mean.copy()
         istd = m.intensity_std.copy()
-        imean[iupd] = (m.intensity_mean + idm)[iupd]
-        istd[iupd] = np.sqrt(np.maximum(self._isd2 / icnt - idm * idm, 0.0))[iupd]
+        iupd = m.bim_mask & (self._cnt[0] >= need)
+        if iupd.any():
+            # I^I = (R + G + B)/3: E[I^I] = Σ_c E[I_c]/3, Var[I^I] = Σ_ij Σ_ij / 9
+            cmean, var, cross = self._moments(0, iupd)
+            imean[iupd] = (cmean[0] + cmean[1] + cmean[2]) / 3.0
+            ivar = (var[0] + var[1] + var[2] + 2.0 * (cross[0] + cross[1] + cross[2])) / 9.0
+            istd[iupd] = np.sqrt(np.maximum(ivar, 0.0))
         kind = m.kind.copy()
         if self._none_idx.size and len(self._none_samples) >= 3:
             # Algorithm 4 note: a new background-modelling process in the next window.

@@ -80,9 +80,13 @@ def clean_mask(foreground: np.ndarray, *, majority_size: int = 3, closing_size: 
     fg = np.asarray(foreground)
     if fg.ndim != 2:
         raise ValueError(f"foreground must be a 2-D mask. Got shape {fg.shape}.")
-    m = fg.astype(np.uint8) * np.uint8(255)
+    # a 0/1 image: the median, dilation and erosion of binary images do not depend on the
+    # foreground value, so the bool mask is filtered as its uint8 view without a copy
+    src = np.ascontiguousarray(fg, dtype=bool).view(np.uint8)
+    m = src
     if ignore is not None:
-        m[np.asarray(ignore, bool)] = 0
+        m = src.copy()
+        np.copyto(m, 0, where=np.asarray(ignore, bool))
     if majority_size > 1:
         m = cv2.medianBlur(m, majority_size)  # binary median = majority vote of the window
     if closing_size > 1:
@@ -90,8 +94,8 @@ def clean_mask(foreground: np.ndarray, *, majority_size: int = 3, closing_size: 
     if opening_size > 1:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _kernel(opening_size))
     if ignore is not None:
-        m[np.asarray(ignore, bool)] = 0
-    return m > 0
+        np.copyto(m, 0, where=np.asarray(ignore, bool))
+    return m > 0 if m is src else m.view(bool)
 
 
 def blob_from_mask(mask: Mask | np.ndarray, label: int = 1) -> Blob | None:

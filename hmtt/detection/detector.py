@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterable
 
+import cv2
 import numpy as np
 
 from hmtt.detection.background import (BackgroundModel, BackgroundUpdater, check_image,
@@ -31,8 +32,8 @@ from hmtt.frame import Frame
 
 __all__ = ["Detector", "DetectionResult"]
 
-_SHADOW_HIGHLIGHT = np.zeros(256, bool)
-_SHADOW_HIGHLIGHT[[PixelClass.S, PixelClass.H]] = True
+_SHADOW_HIGHLIGHT = np.zeros(256, np.uint8)  # class → 1 for S and H (a cv2.LUT table)
+_SHADOW_HIGHLIGHT[[PixelClass.S, PixelClass.H]] = 1
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -91,6 +92,7 @@ class Detector:
         self.regions = regions or SceneRegions()
         self.model: BackgroundModel | None = None
         self._masks: RegionMasks | None = None
+        self._has_ignore = False
         self._updater: BackgroundUpdater | None = None
         self._buffer: list[np.ndarray] = []
         self._prev_intensity: np.ndarray | None = None
@@ -137,6 +139,7 @@ class Detector:
         h, w = model.shape
         if self._masks is None:
             self._masks = self.regions.masks(w, h)
+            self._has_ignore = bool(self._masks.ignore.any())
         if self.config.update_window > 0:
             self._updater = BackgroundUpdater(model)
 
@@ -163,17 +166,18 @@ class Detector:
         updated = False
         if self._updater is not None:
             cm = seg.class_map
-            new = self._updater.accumulate(internals.planes, internals.intensity,
-                                           cm == PixelClass.BGC, _SHADOW_HIGHLIGHT[cm],
-                                           cm == PixelClass.BGI, img)
+            new = self._updater.accumulate(internals.planes, cm == PixelClass.BGC,
+                                           cv2.LUT(cm, _SHADOW_HIGHLIGHT).view(bool),
+                                           cm == PixelClass.BGI)
             if new is not None:
                 self.model = new
                 updated = True
         masks = self._masks
-        fg = seg.foreground & ~masks.ignore
+        ignore = masks.ignore if self._has_ignore else None
+        fg = seg.foreground & ~masks.ignore if ignore is not None else seg.foreground  # fresh, read-only
         fg.setflags(write=False)
         cleaned = clean_mask(fg, majority_size=cfg.majority_size, closing_size=cfg.closing_size,
-                             opening_size=cfg.opening_size, ignore=masks.ignore)
+                             opening_size=cfg.opening_size, ignore=ignore)
         cleaned.setflags(write=False)
         blobs = tuple(extract_blobs(cleaned, cfg.min_blob_area))
         obs = tuple(b for b in blobs if masks.accepts(b))

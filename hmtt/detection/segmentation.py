@@ -24,6 +24,8 @@ division per frame).
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import cv2
 import numpy as np
 
 from hmtt.detection.background import BackgroundModel, check_image
@@ -173,7 +175,8 @@ def _segment(image: np.ndarray, model: BackgroundModel, previous_intensity: np.n
     for r0 in range(0, h, step):  # row tiles (a few dozen per frame), not a loop over pixels
         _segment_rows(slice(r0, min(r0 + step, h)), img, model, ws, intensity, cls,
                       previous_intensity, diff_threshold)
-    fg = (_FG_SHADOW_LUT if shadows_are_foreground else _FG_LUT)[cls]
+    lut = _FG_SHADOW_LUT if shadows_are_foreground else _FG_LUT
+    fg = cv2.LUT(cls, lut.view(np.uint8)).view(bool)  # the table lookup lut[cls], fast
     seg = Segmentation(_readonly(cls), _readonly(fg))
     return seg, _Internals(ws.planes, ws.alpha, ws.beta2, intensity)
 

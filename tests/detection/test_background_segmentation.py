@@ -264,14 +264,88 @@ def test_updater_absorbs_background_and_not_people():
     new = None
     for i in range(10):
         img = np.full((h, w, 3), 104, np.uint8)  # slow illumination change
-        _, internals = _segment(img, model, None, cfg.frame_diff_threshold)
         bgc = np.zeros((h, w), bool)
         bgc[:, :5] = True  # left half background, right half "under a person"
-        new = upd.accumulate(internals.planes, internals.intensity, bgc, np.zeros((h, w), bool),
-                             np.zeros((h, w), bool), img)
+        new = upd.accumulate(img.transpose(2, 0, 1).astype(np.float32), bgc,
+                             np.zeros((h, w), bool), np.zeros((h, w), bool))
         if i < 9:
             assert new is None
     assert new is not None
     assert np.allclose(new.mean[:, :5], 104.0, atol=1e-3)
     assert np.allclose(new.mean[:, 5:], model.mean[:, 5:])
     assert new.thresholds == TH
+
+
+def _reference_bcm(samples: np.ndarray, cfg: DetectionConfig):
+    """μ, σ, a, b of (K, 3) samples the straightforward way (eqs. 5.5–5.8, float64)."""
+    x = samples.astype(np.float64)
+    mu = x.mean(axis=0)
+    sd = np.maximum(x.std(axis=0), cfg.sigma_floor)
+    alpha = (x * mu / sd ** 2).sum(axis=1) / ((mu / sd) ** 2).sum()
+    beta = np.sqrt((((x - alpha[:, None] * mu) / sd) ** 2).sum(axis=1))
+    a = max(np.sqrt(np.mean((alpha - 1.0) ** 2)), cfg.brightness_floor)
+    b = max(np.sqrt(np.mean(beta ** 2)), cfg.chroma_floor)
+    return mu, sd, a, b
+
+
+def test_updater_matches_the_straightforward_computation():
+    # §5.3.4 on a constructed window: BCM pixels re-estimated from their BgC samples (or
+    # their S/H samples, sampled every update_stride-th frame), BIM pixels from their BgI
+    # samples, the rest untouched; compared with μ, σ, a, b, μ^I, σ^I computed directly
+    # from the selected samples.
+    rng = np.random.default_rng(11)
+    h, w, n = 6, 8, 12
+    cfg = DetectionConfig(update_window=n, update_min_fraction=0.75, update_stride=3,
+                          chroma_floor=0.05)  # low floor: b is the computed value
+    kind = np.full((h, w), ModelKind.BCM, np.uint8)
+    kind[:, 7] = ModelKind.BIM
+    mean0 = rng.uniform(60, 180, (h, w, 3)).astype(np.float32)
+    model = BackgroundModel(kind, mean0, np.full((h, w, 3), 2.0, np.float32),
+                            np.full((h, w), 0.02, np.float32), np.full((h, w), 1.0, np.float32),
+                            mean0.mean(axis=2), np.full((h, w), 3.0, np.float32), cfg, TH)
+    gain = rng.uniform(0.85, 1.15, n)  # brightness changes: a is well above its floor
+    imgs = np.clip(mean0[None] * gain[:, None, None, None] + rng.normal(0, 4.0, (n, h, w, 3)),
+                   0, 255).astype(np.uint8)
+    bgc = rng.random((n, h, w)) < 0.9  # most pixels background in most frames
+    bgc[:, 0, :] = rng.random((n, w)) < 0.5  # row 0: too rarely background
+    sh = ~bgc
+    sh[:, 1, :] = True  # row 1: shadow all the time
+    bgc[:, 1, :] = False
+    bgi = bgc & (kind == ModelKind.BIM)
+    bgc &= kind == ModelKind.BCM
+    sh &= kind == ModelKind.BCM
+    upd = BackgroundUpdater(model)
+    new = None
+    for t in range(n):
+        new = upd.accumulate(imgs[t].transpose(2, 0, 1).astype(np.float32), bgc[t], sh[t],
+                             bgi[t])
+    assert new is not None
+    sh_frames = np.arange(n) % cfg.update_stride == 0
+    updated = 0
+    for y in range(h):
+        for x in range(w):
+            if kind[y, x] == ModelKind.BIM:
+                sel = bgi[:, y, x]
+                if sel.sum() >= cfg.update_min_fraction * n:
+                    inten = imgs[sel, y, x].astype(np.float64).mean(axis=1)
+                    assert new.intensity_mean[y, x] == pytest.approx(inten.mean(), abs=1e-4)
+                    assert new.intensity_std[y, x] == pytest.approx(inten.std(), abs=1e-4)
+                    updated += 1
+                continue
+            if bgc[:, y, x].sum() >= cfg.update_min_fraction * n:
+                sel = bgc[:, y, x]
+            elif sh[sh_frames, y, x].sum() >= cfg.update_min_fraction * sh_frames.sum():
+                sel = sh[:, y, x] & sh_frames
+            else:  # neither: the old model stays
+                np.testing.assert_array_equal(new.mean[y, x], model.mean[y, x])
+                assert new.a[y, x] == model.a[y, x] and new.b[y, x] == model.b[y, x]
+                continue
+            mu, sd, a, b = _reference_bcm(imgs[sel, y, x], cfg)
+            np.testing.assert_allclose(new.mean[y, x], mu, rtol=0, atol=1e-4)
+            np.testing.assert_allclose(new.std[y, x], sd, rtol=0, atol=1e-4)
+            assert new.a[y, x] == pytest.approx(a, abs=1e-4)
+            assert new.b[y, x] == pytest.approx(b, abs=1e-4)
+            assert a > 2 * cfg.brightness_floor and b > cfg.chroma_floor  # not the floors
+            updated += 1
+    assert updated >= 30  # most pixels were re-estimated, rows 0 (mostly) and others not
+    np.testing.assert_array_equal(new.kind, kind)
