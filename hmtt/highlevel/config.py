@@ -34,7 +34,7 @@ class HighLevelConfig:
     merge_scale: float = 1.25  # a fragment's centre must lie inside the predicted ellipse scaled by this (default)
     min_hlt_area: float = 0.002  # an HLT is instantiated only for a blob of at least this share of the image area (§5.5.2, default)
     abt_min_foreground: float = 0.1  # ABT estimate of a non-occluded target needs this foreground share under its ellipse (motion cue, §5.5.6.3, default)
-    group_memory: int = 25  # frames a lost single HLT still counts under a new blob for group instantiation (§5.5.2, default)
+    group_memory: int = 50  # frames a lost single HLT still counts under a new blob for group instantiation (§5.5.2, default)
     reselect_every: int = 5  # feature selection (all 49 features) every this many appearance updates; pool models every update (§5.5.4, default)
 
     def __post_init__(self) -> None:
