@@ -34,7 +34,6 @@ import os
 import re
 import sys
 import time
-import tomllib
 import traceback
 import warnings
 from dataclasses import dataclass, field
@@ -256,16 +255,11 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
     hmtt.errors.ConfigError
         Unreadable file, unknown keys, bad names or values (the message names the entry).
     """
-    from hmtt.config import config_from_dict
+    from hmtt.config import config_from_dict, read_toml
     from hmtt.evaluate import EvalConfig
 
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{p}: no such suite file") from exc
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
+    data = read_toml(p, "suite file")
     _keys(data, {"title", "reference", "compare_with", "root", "evaluation", "sequences",
                  "trackers"}, str(p))
     if root is not None:
