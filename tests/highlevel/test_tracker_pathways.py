@@ -1,0 +1,116 @@
+"""Top-down pathways of the HighLevelTracker on constructed blobs (§5.5.9): fragment merging
+before the LLT bank, Algorithm 6, and the side-by-side test of split detection."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hmtt.detection.blobs import blob_from_mask
+from hmtt.geometry import Ellipse, Mask
+from hmtt.highlevel.appearance import ModelPool
+from hmtt.highlevel.config import HighLevelConfig
+from hmtt.highlevel.tracker import HighLevelTracker, _HLT
+
+W, H = 120, 100
+
+
+def _rect_blob(x, y, w, h, label=1):
+    bits = np.zeros((H, W), bool)
+    bits[y:y + h, x:x + w] = True
+    return blob_from_mask(Mask(0, 0, bits), label=label)
+
+
+def _tracker_with(*ellipses, cfg=HighLevelConfig()):
+    t = HighLevelTracker(cfg)
+    for i, e in enumerate(ellipses, start=1):
+        t._hlts[i] = _HLT(i, False, e, e.bounding_box(), 0, pool=ModelPool(cfg.appearance))
+    return t
+
+
+def test_a_head_fragment_inside_a_target_is_merged_with_its_body():
+    # person: upright ellipse 60 tall, 20 wide at (40, 50) -> area 942 px²
+    person = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
+    t = _tracker_with(person)
+    body = _rect_blob(31, 36, 18, 42, label=1)  # 756 px, centre (39.5, 56.5)
+    head = _rect_blob(35, 22, 10, 10, label=2)  # 100 px < 25 % of 942, centre (39.5, 26.5)
+    other = _rect_blob(90, 40, 12, 30, label=3)  # far away: untouched
+    out = t.merge_observations([body, head, other], W, H)
+    assert len(out) == 2
+    merged = out[0]
+    assert merged.area == 756 + 100 and merged.label == 1
+    assert merged.box.y == 22 and merged.box.h == 56  # rows 22..77
+    assert out[1] is other
+
+
+def test_a_large_part_is_not_merged_and_nothing_without_targets():
+    person = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
+    t = _tracker_with(person)
+    left = _rect_blob(31, 30, 8, 45, label=1)  # 360 px
+    right = _rect_blob(41, 30, 8, 45, label=2)  # 360 px >= 25 % of the target: kept apart
+    assert len(t.merge_observations([left, right], W, H)) == 2
+    assert len(HighLevelTracker().merge_observations([left, right], W, H)) == 2
+    off = _tracker_with(person, cfg=HighLevelConfig(merge_fragments=False))
+    head = _rect_blob(35, 22, 10, 10, label=2)
+    body = _rect_blob(31, 36, 18, 42, label=1)
+    assert len(off.merge_observations([body, head], W, H)) == 2
+
+
+def test_fragments_go_to_the_nearest_target():
+    a = Ellipse(30.0, 50.0, 60, 20, np.pi / 2)
+    b = Ellipse(52.0, 50.0, 60, 20, np.pi / 2)  # scaled ellipses overlap around x = 41
+    t = _tracker_with(a, b)
+    body_a = _rect_blob(22, 30, 16, 45, label=1)
+    body_b = _rect_blob(45, 30, 14, 45, label=2)
+    frag = _rect_blob(47, 78, 6, 6, label=3)  # centre (49.5, 80.5): nearer b in radius
+    out = t.merge_observations([body_a, body_b, frag], W, H)
+    assert len(out) == 2
+    assert out[0] is body_a and out[1].area == body_b.area + frag.area
+
+
+def test_algorithm_6_refuses_a_two_person_blob_to_single_llts():
+    a = Ellipse(30.0, 50.0, 60, 20, np.pi / 2)
+    b = Ellipse(52.0, 50.0, 60, 20, np.pi / 2)
+    t = _tracker_with(a, b)
+    t._hlts[1].llts = {7}
+    t._hlts[2].llts = {8}
+    both = _rect_blob(20, 20, 42, 60)
+    one = _rect_blob(90, 20, 20, 60)
+    refuse = t.validation([both, one], W, H)
+    assert refuse == {0: [7, 8]}  # the blob under both: refused to their LLTs only
+
+
+def test_side_by_side_versus_stacked_silhouettes():
+    body = _rect_blob(30, 40, 20, 40).mask
+    head = _rect_blob(34, 25, 10, 12).mask  # above, inside the horizontal extent
+    beside = _rect_blob(55, 40, 20, 40).mask  # next to it
+    overlapping = _rect_blob(42, 40, 20, 40).mask  # overlap 8 px < half of 20
+    assert not HighLevelTracker._side_by_side(head, body)
+    assert HighLevelTracker._side_by_side(beside, body)
+    assert HighLevelTracker._side_by_side(overlapping, body)
+    assert not HighLevelTracker._side_by_side(_rect_blob(35, 40, 20, 40).mask, body)
+
+
+def test_grouping_is_one_event_per_pair_stretch_and_groups_report_their_lifetime():
+    from hmtt.annotations import EventKind
+
+    a = Ellipse(30.0, 50.0, 60, 20, np.pi / 2)
+    b = Ellipse(45.0, 50.0, 60, 20, np.pi / 2)  # safety areas (x1.6: 32 wide) overlap
+    c = Ellipse(100.0, 50.0, 60, 20, np.pi / 2)  # far
+    t = _tracker_with(a, b, c)
+    t._roi = np.ones((H, W), bool)
+    img = np.zeros((H, W, 3), np.uint8)
+    kinds = []
+    for frame in (10, 11, 12):
+        t._frame = frame
+        ev = []
+        t._event_management(img, ev)
+        kinds.append([(e.kind, e.frame, e.targets) for e in ev if e.kind == EventKind.GROUPING])
+    assert kinds == [[(EventKind.GROUPING, 10, (1, 2))], [], []]
+    # a group tracker created at frame 11 whose members grew to three reports its lifetime
+    g = _HLT(9, True, a, a.bounding_box(), 11)
+    g.members = {1, 2}
+    g.members_ever = {1, 2, 3}
+    t._hlts[9] = g
+    (e,) = t.finish()
+    assert (e.kind, e.frame, e.end_frame, e.targets, e.group) == (EventKind.GROUP, 11, 12,
+                                                                   (1, 2, 3), 9)
