@@ -32,6 +32,9 @@ class LowLevelConfig:
     confirm_confidence: float = 0.9  # CI of the tighter ellipsoid for confirmation (§5.4.4; default)
     confirm_margin: float = 0.25  # p: confirm when u < (1 + p) u∞ (§5.4.4; default)
     remove_factor: float = 20.0  # remove when u > remove_factor · u∞ (§5.4.4; default)
+    merge_fragments: bool = True  # blob fragments (with masks) inside an LLT's predicted box whose union is inside its gate are one observation (§5.4.2 "several observations might correspond to the same target", §5.3.3 fragmentation; extension, default on)
+    split_coast_frames: int = 2  # a confirmed LLT whose blob shrank to fragments inside its predicted box coasts this many frames (the fragments start no LLT), then keeps the largest fragment (re-initialised; §5.4.4 extension; 0 = thesis behaviour: the fragments start new LLTs)
+    split_max_fraction: float = 0.8  # such a fragment's ellipse area h·w is at most this share of the predicted one (a part of the target: not a jitter outside the gate, not the blob growing; default)
 
     def __post_init__(self) -> None:
         for name in ("dt", "accel_position_std", "accel_size_std", "angle_std",
@@ -53,6 +56,10 @@ class LowLevelConfig:
             raise ValueError("confirm_confidence must not exceed gate_confidence (the confirmation "
                              f"ellipsoid lies inside the gate). Got {self.confirm_confidence} > "
                              f"{self.gate_confidence}.")
+        if self.split_coast_frames < 0:
+            raise ValueError(f"split_coast_frames must be >= 0. Got {self.split_coast_frames}.")
+        if not 0.0 < self.split_max_fraction <= 1.0:
+            raise ValueError(f"split_max_fraction must be in (0, 1]. Got {self.split_max_fraction}.")
         if self.confirm_margin < 0:
             raise ValueError(f"confirm_margin must be >= 0. Got {self.confirm_margin}.")
         if not self.remove_factor > 1.0 + self.confirm_margin:

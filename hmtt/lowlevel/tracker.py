@@ -167,6 +167,14 @@ class _Track:
     hits: int = 1
     misses: int = 0
     u_inf: float = 1.0  # asymptotic uncertainty at the track's current noise scale
+    split_frames: int = 0  # consecutive frames coasted over a split blob (§5.4.4 extension)
+    ever_confirmed: bool = False  # confirmed at least once
+
+
+def _replace_obs(s: "LowLevelTrack", obs: int) -> "LowLevelTrack":
+    """The snapshot with ``observation`` mapped back to the caller's index."""
+    from dataclasses import replace
+    return replace(s, observation=obs)
 
 
 def _wrap_half_pi(a: np.ndarray) -> np.ndarray:
@@ -282,7 +290,17 @@ class LowLevelTracker:
             y[..., 4] = _wrap_half_pi(y[..., 4])
             Sinv = np.linalg.inv(S)
             d2 = np.einsum("tni,tij,tnj->tn", y, Sinv, y)
+            groups = None
+            if cfg.merge_fragments and n_obs >= 2:
+                merged = self._merge_fragments(Xp, zhat, Sinv, z, objs, d2)
+                if merged is not None:
+                    z, objs, groups = merged
+                    n_obs = len(z)
+                    y = z[None, :, :] - zhat[:, None, :]
+                    y[..., 4] = _wrap_half_pi(y[..., 4])
+                    d2 = np.einsum("tni,tij,tnj->tn", y, Sinv, y)
         else:
+            groups = None
             Xp = np.zeros((0, STATE_DIM))
             Pp = np.zeros((0, STATE_DIM, STATE_DIM))
             u = np.zeros(0)
@@ -293,12 +311,18 @@ class LowLevelTracker:
 
         # 2. nearest-neighbour association inside the gates (§5.4.3)
         inside = d2 < self.gate
+        refused = np.zeros((n_trk, n_obs), bool)
         if not_validated and n_trk:
             row = {t.track_id: i for i, t in enumerate(self._tracks)}
+            new_index = (None if groups is None else
+                         {j0: jj for jj, g in enumerate(groups) for j0 in g})  # merged fragments
             for j, ids in not_validated.items():
+                if new_index is not None:
+                    j = new_index.get(j, -1)
                 for tid in ids:
                     if tid in row and 0 <= j < n_obs:
                         inside[row[tid], j] = False
+                        refused[row[tid], j] = True
         owner = np.full(n_obs, -1)
         if n_trk and n_obs:
             masked = np.where(inside, d2, np.inf)
@@ -310,6 +334,8 @@ class LowLevelTracker:
             i = owner[j]
             if i >= 0 and chosen[i] < 0:
                 chosen[i] = j  # the tracker's nearest observation
+        adopt = (self._split_fragments(Xp, z, objs, owner, chosen, refused)
+                 if cfg.split_coast_frames else {})
 
         # 3. filtering and 4. management
         live: list[_Track] = []
@@ -322,19 +348,38 @@ class LowLevelTracker:
             ui = float(u[i])
             t.u_inf = float(u_inf[i])
             confirm_u = (1.0 + cfg.confirm_margin) * t.u_inf
-            if j >= 0:
+            if i in adopt and adopt[i] >= 0:
+                # §5.4.4 extension: the split lasted; the LLT keeps its largest fragment,
+                # re-initialised on it (speed kept), tentative until it settles again
+                j = adopt[i]
+                k = self.scale_of(z[j, 2])
+                x0 = t.x.copy()
+                x0[list(OBSERVED)] = z[j]
+                x0[[5, 7]] = 0.0
+                t.x, t.P = x0, self._initial_covariance(k)
+                t.u_inf = self.noise(k)[2]
+                t.hits += 1
+                t.misses = 0
+                t.split_frames = 0
+                t.status = TrackStatus.TENTATIVE
+                snaps.append(self._snapshot(t, self.uncertainty_of(t.P, k), j, objs[j], None))
+                live.append(t)
+            elif j >= 0:
                 zj = Xp[i, list(OBSERVED)] + y[i, j]  # angle unwrapped next to the prediction
                 t.x, t.P = update(Xp[i], Pp[i], zj, m.C, Rs[i])
+                t.split_frames = 0
                 t.hits += 1
                 t.misses = 0
                 dj = float(d2[i, j])
                 good = ui < confirm_u and dj < self.confirm_gate
                 t.status = TrackStatus.CONFIRMED if good else TrackStatus.TENTATIVE
+                t.ever_confirmed |= good
                 snaps.append(self._snapshot(t, ui, j, objs[j], dj))
                 live.append(t)
             else:
                 t.x, t.P = Xp[i], Pp[i]  # zero Kalman gain: propagation only
                 t.misses += 1
+                t.split_frames = t.split_frames + 1 if i in adopt else 0
                 dj = None
                 if ui > cfg.remove_factor * t.u_inf:
                     t.status = TrackStatus.REMOVED
@@ -366,8 +411,114 @@ class LowLevelTracker:
             created.append(t.track_id)
         self._tracks = live
         order = np.argsort([s.track_id for s in snaps], kind="stable")
-        return LowLevelResult(self._frame, tuple(snaps[k] for k in order), tuple(removed),
+        snaps = [snaps[k] for k in order]
+        if groups is not None:  # back to the caller's observations: fragments share the id
+            full = [-1] * sum(len(g) for g in groups)
+            for jj, g in enumerate(groups):
+                for j0 in g:
+                    full[j0] = assignment[jj]
+            assignment = full
+            snaps = [s if s.observation is None else _replace_obs(s, groups[s.observation][0])
+                     for s in snaps]
+        return LowLevelResult(self._frame, tuple(snaps), tuple(removed),
                               tuple(assignment), tuple(created))
+
+    def _merge_fragments(self, Xp: np.ndarray, zhat: np.ndarray, Sinv: np.ndarray,
+                         z: np.ndarray, objs: list, d2: np.ndarray):
+        """Fragments of one target as one observation (extension of §5.4.2–5.4.3).
+
+        Camouflage splits a person's blob (§5.3.3: "target fragmentation"), e.g. legs
+        classed as shadow leave the torso and the feet as two blobs, and "several
+        observations might correspond to the same target" (§5.4.2). For each LLT that has
+        been confirmed, the blobs (with masks) whose centroid lies in the box of its
+        predicted ellipse, and whose nearest gate is not another confirmed LLT's, are
+        joined (union of their masks, moment ellipse of the union); the union replaces
+        them when it is inside the LLT's gate and nearer than each fragment alone.
+
+        Returns None (nothing merged) or ``(z, objs, groups)``: the new observations and,
+        per new observation, the indices of the caller's observations it stands for
+        (largest first).
+        """
+        from hmtt.detection.blobs import blob_from_mask  # detection is the level below
+        from hmtt.geometry import Mask
+
+        n_obs = len(z)
+        masks = [getattr(o, "mask", None) for o in objs]
+        if not all(isinstance(mk, Mask) for mk in masks):
+            return None
+        conf = np.array([t.ever_confirmed for t in self._tracks])
+        inside = d2 < self.gate
+        nearest = np.where(inside, d2, np.inf).argmin(axis=0)
+        has_gate = inside.any(axis=0)
+        cands = []
+        for i in np.flatnonzero(conf):
+            box = state_ellipse(Xp[i]).bounding_box()
+            x0, y0, bw, bh = box.xywh
+            frag = [j for j in range(n_obs)
+                    if x0 <= z[j, 0] <= x0 + bw and y0 <= z[j, 1] <= y0 + bh
+                    and not (has_gate[j] and nearest[j] != i and conf[nearest[j]]
+                             and self._tracks[nearest[j]].status is TrackStatus.CONFIRMED)]
+            if len(frag) < 2:
+                continue
+            union = masks[frag[0]]
+            for j in frag[1:]:
+                union = union.union(masks[j])
+            blob = blob_from_mask(union, label=getattr(objs[frag[0]], "label", 1))
+            if blob is None:
+                continue
+            yu = blob.z - zhat[i]
+            yu[4] = _wrap_half_pi(yu[4])
+            du = float(yu @ Sinv[i] @ yu)
+            if du < self.gate and du < float(d2[i, frag].min()):
+                frag.sort(key=lambda j: -masks[j].area)
+                cands.append((du, frag, blob))
+        if not cands:
+            return None
+        used: set[int] = set()
+        merged = []
+        for du, frag, blob in sorted(cands, key=lambda c: c[0]):
+            if used.isdisjoint(frag):
+                used.update(frag)
+                merged.append((frag, blob))
+        groups = [g for g, _ in merged] + [[j] for j in range(n_obs) if j not in used]
+        new_objs = [b for _, b in merged] + [objs[j] for j in range(n_obs) if j not in used]
+        new_z = np.stack([np.asarray(o.z, float) for o in new_objs[:len(merged)]]
+                         + [z[j] for j in range(n_obs) if j not in used])
+        return new_z, new_objs, groups
+
+    def _split_fragments(self, Xp: np.ndarray, z: np.ndarray, objs: list, owner: np.ndarray,
+                         chosen: np.ndarray, refused: np.ndarray) -> dict[int, int]:
+        """Confirmed LLTs over a split blob (§5.4.4 extension, ``split_coast_frames``).
+
+        An LLT that is confirmed (or already coasting over a split) and has no observation
+        in its gate, while observations in nobody's gate lie with their centroid in the
+        box of its predicted ellipse and have at most ``split_max_fraction`` of its
+        predicted ellipse area ``h·w`` (parts of the target; an observation just outside
+        the gate and a blob that grows still start a new LLT, as in Fig. 5.23): those
+        observations are explained by it (they start no LLT, ``owner`` is set) while it
+        coasts ``split_coast_frames`` frames; then it keeps the largest of them.
+        Observations the high level refused for the LLT (``refused``, (T, N) bool) are
+        left out. Returns ``{tracker row: observation to keep, or -1 (coast)}``.
+        """
+        cfg = self.config
+        out: dict[int, int] = {}
+        for i, t in enumerate(self._tracks):
+            if chosen[i] >= 0 or not (t.status is TrackStatus.CONFIRMED or t.split_frames > 0):
+                continue
+            box = state_ellipse(Xp[i]).bounding_box()
+            x0, y0, bw, bh = box.xywh
+            frag = [j for j in range(len(z)) if owner[j] < 0 and not refused[i, j]
+                    and x0 <= z[j, 0] <= x0 + bw and y0 <= z[j, 1] <= y0 + bh
+                    and z[j, 2] * z[j, 3] <= cfg.split_max_fraction * max(Xp[i, 4] * Xp[i, 6], 0.0)]
+            if not frag:
+                continue
+            owner[frag] = i
+            if t.split_frames < cfg.split_coast_frames:
+                out[i] = -1
+            else:
+                area = [getattr(objs[j], "area", None) or z[j, 2] * z[j, 3] for j in frag]
+                out[i] = frag[int(np.argmax(area))]
+        return out
 
     def _snapshot(self, t: _Track, u: float, obs: int | None, blob: Any,
                   d2: float | None) -> LowLevelTrack:

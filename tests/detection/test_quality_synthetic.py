@@ -74,20 +74,23 @@ def _f1(tp, fp, fn):
 
 def test_foreground_f1_against_visible_masks(conditions_run):
     n, _, _ = conditions_run
-    # measured 0.80 (fused mask) and 0.86 (filtered mask)
-    assert 0.75 <= _f1(n["tp"], n["fp"], n["fn"]) <= 0.95
-    assert 0.82 <= _f1(n["ctp"], n["cfp"], n["cfn"]) <= 0.97
+    # measured 0.801 (fused mask) and 0.862 (filtered mask)
+    assert 0.78 <= _f1(n["tp"], n["fp"], n["fn"]) <= 0.83
+    assert 0.84 <= _f1(n["ctp"], n["cfp"], n["cfn"]) <= 0.89
 
 
 def test_shadows_and_highlights_classed_as_such(conditions_run):
     n, _, _ = conditions_run
     assert n["sh"] > 10000 and n["hl"] > 10000
-    assert 0.85 <= n["sh_ok"] / n["sh"] <= 1.0  # measured 0.89
-    assert 0.55 <= n["hl_ok"] / n["hl"] <= 1.0  # measured 0.64
+    assert 0.87 <= n["sh_ok"] / n["sh"] <= 0.92  # measured 0.894
+    assert 0.61 <= n["hl_ok"] / n["hl"] <= 0.67  # measured 0.637
 
 
 def test_no_identity_switch_on_isolated_targets(conditions_run):
     _, switches, isolated = conditions_run
-    # measured 1: at the illumination ramp (frames 130-160) target 3's legs turn into
-    # shadow, its blob splits and a new LLT takes over (the thesis leaves this to the HLT)
-    assert isolated > 300 and switches <= 1
+    # measured 0 (409 isolated frames). At the illumination ramp (frames 140-160) target
+    # 3's knees turn into shadow and its blob splits into torso and feet: the fragments
+    # are merged inside its LLT's gate, and once the feet are gone too the confirmed LLT
+    # coasts two frames and keeps the torso (LowLevelConfig.merge_fragments,
+    # split_coast_frames); without them a new LLT took over (1 switch)
+    assert isolated > 400 and switches == 0

@@ -193,3 +193,91 @@ def test_noise_scales_with_the_track_height():
         res = tr.update(np.array([[200.0 + 2 * k, 150.0, 180.0, 60.0, math.pi / 2]]))
     t = res.tracks[0]
     assert t.confirmed and t.uncertainty_ratio == pytest.approx(1.0, abs=0.05)
+
+
+# --------------------------------------------------------------------------- split blobs
+
+def _person_blobs(k, parts, shape=(200, 300)):
+    """Blobs of a 20×60 person walking right 1 px/frame: ``parts`` are (top, bottom) row
+    ranges relative to the person's top (0..60) that are foreground."""
+    from hmtt.detection.blobs import blob_from_mask
+
+    x0, y0 = 100 + k, 60
+    out = []
+    for top, bottom in parts:
+        m = np.zeros(shape, bool)
+        m[y0 + top:y0 + bottom, x0:x0 + 20] = True
+        out.append(blob_from_mask(m, label=len(out) + 1))
+    return out
+
+
+def _settled_on_blobs(cfg=None, n=15):
+    tr = LowLevelTracker(cfg)
+    for k in range(n):
+        res = tr.update(_person_blobs(k, [(0, 60)]))
+    (t,) = res.tracks
+    assert t.confirmed
+    return tr, t.track_id
+
+
+def test_fragments_inside_the_gate_are_merged_into_one_observation():
+    # legs lost to shadow at the knees: torso rows 0-36 and feet rows 44-60 (§5.3.3)
+    tr, tid = _settled_on_blobs()
+    frags = _person_blobs(15, [(0, 36), (44, 60)])
+    res = tr.update(frags)
+    assert res.created == () and res.assignment == (tid, tid)
+    (t,) = res.tracks
+    assert t.confirmed and t.observation == 0  # the larger fragment's index
+    assert t.blob.area == frags[0].area + frags[1].area == 20 * 52
+    # the union's moment ellipse: centre of the 52 rows, not the torso's
+    ys = np.r_[np.arange(60, 96), np.arange(104, 120)]  # row indices (pixel centres)
+    assert t.blob.ellipse.cy == pytest.approx(ys.mean())
+    assert t.state[4] > 50  # the height stays the person's, not the torso's 36
+    # without merging (nor coasting over splits), the fragments are in no gate and start
+    # new LLTs (thesis behaviour)
+    tr, tid = _settled_on_blobs(LowLevelConfig(merge_fragments=False, split_coast_frames=0))
+    res = tr.update(_person_blobs(15, [(0, 36), (44, 60)]))
+    assert len(res.created) == 2 and res.assignment == res.created
+
+
+def test_confirmed_llt_coasts_over_a_split_then_keeps_the_largest_fragment():
+    cfg = LowLevelConfig(merge_fragments=False, split_coast_frames=2)
+    tr, tid = _settled_on_blobs(cfg)
+    seen = set()
+    for k in range(15, 40):  # from now on only the torso (rows 0-36) is foreground
+        res = tr.update(_person_blobs(k, [(0, 36)]))
+        seen |= {t.track_id for t in res.tracks}
+        (t,) = res.tracks
+        assert res.created == () and res.assignment == (tid,)
+        if k < 17:  # coasting: the fragment is explained, the LLT propagated with K = 0
+            assert t.observation is None and t.misses == k - 14
+        elif k == 17:  # the split lasted: the LLT keeps the fragment, re-initialised
+            assert t.observation == 0 and t.status is TrackStatus.TENTATIVE
+            assert t.state[4] == pytest.approx(res.tracks[0].blob.z[2])
+    torso_h = _person_blobs(39, [(0, 36)])[0].z[2]  # moment ellipse axis: 4·sqrt(36²/12)
+    assert torso_h == pytest.approx(4 * math.sqrt((36 ** 2 - 1) / 12 + 1 / 12))
+    assert seen == {tid} and t.confirmed and t.state[4] == pytest.approx(torso_h, abs=0.5)
+    # thesis behaviour (split_coast_frames = 0): the fragment starts a new LLT
+    tr, tid = _settled_on_blobs(LowLevelConfig(merge_fragments=False, split_coast_frames=0))
+    assert len(tr.update(_person_blobs(15, [(0, 36)])).created) == 1
+
+
+def test_a_fragment_claimed_by_another_confirmed_llt_is_not_merged():
+    # two people side by side, each with its confirmed LLT: their blobs are never joined
+    from hmtt.detection.blobs import blob_from_mask
+
+    def frame(k):
+        out = []
+        for x0 in (100 + k, 126 + k):
+            m = np.zeros((200, 300), bool)
+            m[60:120, x0:x0 + 20] = True
+            out.append(blob_from_mask(m))
+        return out
+
+    tr = LowLevelTracker()
+    for k in range(15):
+        res = tr.update(frame(k))
+    a, b = (t.track_id for t in res.tracks)
+    res = tr.update(frame(15))
+    assert res.assignment == (a, b) and res.created == ()
+    assert all(t.blob.area == 20 * 60 for t in res.tracks)
