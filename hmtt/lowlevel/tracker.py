@@ -511,6 +511,10 @@ class LowLevelTracker:
                     and x0 <= z[j, 0] <= x0 + bw and y0 <= z[j, 1] <= y0 + bh
                     and z[j, 2] * z[j, 3] <= cfg.split_max_fraction * max(Xp[i, 4] * Xp[i, 6], 0.0)]
             if not frag:
+                j = self._grown_blob(i, Xp, z, objs, owner, refused)
+                if j >= 0:  # the target regained the rest of its blob: keep it at once
+                    owner[j] = i
+                    out[i] = j
                 continue
             owner[frag] = i
             if t.split_frames < cfg.split_coast_frames:
@@ -519,6 +523,33 @@ class LowLevelTracker:
                 area = [getattr(objs[j], "area", None) or z[j, 2] * z[j, 3] for j in frag]
                 out[i] = frag[int(np.argmax(area))]
         return out
+
+    def _grown_blob(self, i: int, Xp: np.ndarray, z: np.ndarray, objs: list,
+                    owner: np.ndarray, refused: np.ndarray) -> int:
+        """An observation in nobody's gate that is the LLT's target grown back (a fragment
+        that regains the rest of the person), or -1: it is larger than the prediction, its
+        box holds at least 80 % of the predicted box, and no other confirmed LLT's
+        predicted centre lies in its box (that would be a group forming, left to the
+        thesis behaviour and the high level)."""
+        pbox = ellipse_box(state_ellipse(Xp[i]))  # moment-matched: a rectangle's own box
+        px, py, pw, ph = pbox.xywh
+        parea = max(Xp[i, 4] * Xp[i, 6], 0.0)
+        best, best_area = -1, 0.0
+        for j in range(len(z)):
+            if owner[j] >= 0 or refused[i, j] or z[j, 2] * z[j, 3] <= parea:
+                continue
+            box = getattr(objs[j], "box", None) or Ellipse.make(*z[j]).bounding_box()
+            bx, by, bw, bh = box.xywh
+            ix = max(0.0, min(px + pw, bx + bw) - max(px, bx))
+            iy = max(0.0, min(py + ph, by + bh) - max(py, by))
+            if ix * iy < 0.8 * pw * ph:
+                continue
+            if any(k != i and t.ever_confirmed and bx <= Xp[k, 0] <= bx + bw
+                   and by <= Xp[k, 2] <= by + bh for k, t in enumerate(self._tracks)):
+                continue
+            if z[j, 2] * z[j, 3] > best_area:
+                best, best_area = j, z[j, 2] * z[j, 3]
+        return best
 
     def _snapshot(self, t: _Track, u: float, obs: int | None, blob: Any,
                   d2: float | None) -> LowLevelTrack:

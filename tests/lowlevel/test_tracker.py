@@ -281,3 +281,40 @@ def test_a_fragment_claimed_by_another_confirmed_llt_is_not_merged():
     res = tr.update(frame(15))
     assert res.assignment == (a, b) and res.created == ()
     assert all(t.blob.area == 20 * 60 for t in res.tracks)
+
+
+def test_confirmed_llt_on_a_fragment_keeps_the_blob_grown_back():
+    # tracked on the torso (rows 0-36); the legs come back (rows 0-60): the LLT keeps it
+    tr = LowLevelTracker()
+    for k in range(15):
+        res = tr.update(_person_blobs(k, [(0, 36)]))
+    (t,) = res.tracks
+    tid = t.track_id
+    res = tr.update(_person_blobs(15, [(0, 60)]))
+    assert res.created == () and res.assignment == (tid,)
+    assert res.tracks[0].status is TrackStatus.TENTATIVE  # re-initialised on it
+    for k in range(16, 30):
+        res = tr.update(_person_blobs(k, [(0, 60)]))
+    (t,) = res.tracks
+    assert t.track_id == tid and t.confirmed and t.state[4] > 60
+
+
+def test_a_blob_holding_two_confirmed_llts_starts_a_new_llt():
+    # two people meet into one blob: neither LLT takes it (a group, thesis behaviour)
+    from hmtt.detection.blobs import blob_from_mask
+
+    def frame(k, together=False):
+        out = []
+        spans = [(100 + k, 146 + k)] if together else [(100 + k, 120 + k), (126 + k, 146 + k)]
+        for a, b in spans:
+            m = np.zeros((200, 300), bool)
+            m[60:120, a:b] = True
+            out.append(blob_from_mask(m))
+        return out
+
+    tr = LowLevelTracker()
+    for k in range(15):
+        res = tr.update(frame(k))
+    ids = {t.track_id for t in res.tracks}
+    res = tr.update(frame(15, together=True))
+    assert len(res.created) == 1 and res.created[0] not in ids
