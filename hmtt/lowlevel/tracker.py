@@ -18,6 +18,17 @@ Per frame, :meth:`LowLevelTracker.update`:
    ``u < (1 + p) u∞`` (a confirmed one becomes tentative beyond it) and is removed when
    ``u > remove_factor · u∞``.
 
+Split blobs (extensions, §5.3.3 "target fragmentation due to camouflage", §5.4.2 "several
+observations might correspond to the same target"; switched off by ``merge_fragments =
+False`` and ``split_coast_frames = 0``): (a) blob fragments whose centroids lie in the box
+of an LLT's predicted ellipse (an LLT that has been confirmed) are joined into one
+observation (union of their masks) when the union is inside its gate and nearer than each
+fragment; (b) a confirmed LLT whose blob shrank to fragments outside its gate coasts
+``split_coast_frames`` frames, the fragments explained by it (no new LLTs), then keeps the
+largest one (re-initialised, tentative until it settles); (c) a confirmed LLT whose blob
+grew back around its prediction (the legs reappear) keeps the grown blob, unless another
+confirmed LLT's centre lies in it (people meeting start a new LLT, as in the thesis).
+
 Noise scale (an extension, ``noise_reference_height``): the position and size noises of
 eqs. 5.24–5.25 are given for a blob of a reference height and scale with the track's
 height, so that a 200-pixel person jitters as much *relative to its size* as a 60-pixel
