@@ -1,6 +1,6 @@
 """Quality bands on the synthetic `conditions` scene (exact truth): foreground F1 against
 the visible masks, shadow/highlight pixels classed as such, no identity switch of
-confirmed LLTs on isolated targets. The figures measured when the bands were set are in
+confirmed LLTs on isolated targets; a switch band on `pf-crossing`. The figures measured when the bands were set are in
 docs/detection.md (bench/bench_llt_quality.py prints them)."""
 
 from __future__ import annotations
@@ -17,10 +17,9 @@ from hmtt.lowlevel.pipeline import track_sequence
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def conditions_run():
+def _run(scenario: str):
     synth = pytest.importorskip("hmtt.datasets.synth")
-    scene = synth.generate("conditions", seed=0)
+    scene = synth.generate(scenario, seed=0)
     w, h = scene.width, scene.height
     gt = scene.ground_truth()
     n = dict(tp=0, fp=0, fn=0, ctp=0, cfp=0, cfn=0, sh=0, sh_ok=0, hl=0, hl_ok=0)
@@ -67,6 +66,11 @@ def conditions_run():
     return n, switches, isolated
 
 
+@pytest.fixture(scope="module")
+def conditions_run():
+    return _run("conditions")
+
+
 def _f1(tp, fp, fn):
     p, r = tp / (tp + fp), tp / (tp + fn)
     return 2 * p * r / (p + r)
@@ -94,3 +98,11 @@ def test_no_identity_switch_on_isolated_targets(conditions_run):
     # coasts two frames and keeps the torso (LowLevelConfig.merge_fragments,
     # split_coast_frames); without them a new LLT took over (1 switch)
     assert isolated > 400 and switches == 0
+
+
+def test_switch_band_on_the_noisy_crossing_scene():
+    # pf-crossing (Chapter 4 scene, strong sensor noise): measured 2 switches in 536
+    # isolated frames (4 before fragments merging / split rules), both detection failures
+    # (a person cut into two halves each with its LLT; a 15×37 camouflaged person lost)
+    _, switches, isolated = _run("pf-crossing")
+    assert isolated > 500 and switches <= 2
