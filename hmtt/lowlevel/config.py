@@ -34,6 +34,7 @@ class LowLevelConfig:
     remove_factor: float = 20.0  # remove when u > remove_factor · u∞ (§5.4.4; default)
     merge_fragments: bool = True  # blob fragments (with masks) inside an LLT's predicted box whose union is inside its gate are one observation (§5.4.2 "several observations might correspond to the same target", §5.3.3 fragmentation; extension, default on)
     split_coast_frames: int = 2  # a confirmed LLT whose blob shrank to fragments inside its predicted box coasts this many frames (the fragments start no LLT), then keeps the largest fragment (re-initialised; §5.4.4 extension; 0 = thesis behaviour: the fragments start new LLTs)
+    keep_grown_blob: bool = True  # a confirmed LLT with no gated observation keeps a blob that grew back around its prediction (its target regaining the rest of its blob; §5.4.4 extension; False: a new LLT as in Fig. 5.23)
     split_max_fraction: float = 0.8  # such a fragment's ellipse area h·w is at most this share of the predicted one (a part of the target: not a jitter outside the gate, not the blob growing; default)
 
     def __post_init__(self) -> None:

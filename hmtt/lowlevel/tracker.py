@@ -442,7 +442,8 @@ class LowLevelTracker:
         classed as shadow leave the torso and the feet as two blobs, and "several
         observations might correspond to the same target" (§5.4.2). For each LLT that has
         been confirmed, the blobs (with masks) whose centroid lies in the box of its
-        predicted ellipse, and whose nearest gate is not another confirmed LLT's, are
+        predicted ellipse, whose nearest gate is not another confirmed LLT's, and which lie
+        above or below the largest of them (columns overlapping by half their width), are
         joined (union of their masks, moment ellipse of the union); the union replaces
         them when it is inside the LLT's gate and nearer than each fragment alone.
 
@@ -471,6 +472,15 @@ class LowLevelTracker:
                              and self._tracks[nearest[j]].status is TrackStatus.CONFIRMED)]
             if len(frag) < 2:
                 continue
+            # parts of one upright person lie one above the other: keep the fragments
+            # whose columns overlap the largest one's by at least half their width (people
+            # side by side, a group splitting, are never joined)
+            frag.sort(key=lambda j: -masks[j].area)
+            bx0, _, bw0, _ = masks[frag[0]].bounding_box().xywh
+            frag = [frag[0]] + [j for j in frag[1:] if self._column_overlap(
+                masks[j].bounding_box().xywh, bx0, bw0) >= 0.5]
+            if len(frag) < 2:
+                continue
             union = masks[frag[0]]
             for j in frag[1:]:
                 union = union.union(masks[j])
@@ -481,7 +491,6 @@ class LowLevelTracker:
             yu[4] = _wrap_half_pi(yu[4])
             du = float(yu @ Sinv[i] @ yu)
             if du < self.gate and du < float(d2[i, frag].min()):
-                frag.sort(key=lambda j: -masks[j].area)
                 cands.append((du, frag, blob))
         if not cands:
             return None
@@ -496,6 +505,12 @@ class LowLevelTracker:
         new_z = np.stack([np.asarray(o.z, float) for o in new_objs[:len(merged)]]
                          + [z[j] for j in range(n_obs) if j not in used])
         return new_z, new_objs, groups
+
+    @staticmethod
+    def _column_overlap(xywh: tuple, x0: float, w0: float) -> float:
+        """Share of a box's width ``xywh`` inside the columns ``[x0, x0 + w0)``."""
+        x, _, w, _ = xywh
+        return max(0.0, min(x + w, x0 + w0) - max(x, x0)) / max(w, 1e-9)
 
     def _split_fragments(self, Xp: np.ndarray, z: np.ndarray, objs: list, owner: np.ndarray,
                          chosen: np.ndarray, refused: np.ndarray) -> dict[int, int]:
@@ -522,7 +537,7 @@ class LowLevelTracker:
                     and x0 <= z[j, 0] <= x0 + bw and y0 <= z[j, 1] <= y0 + bh
                     and z[j, 2] * z[j, 3] <= cfg.split_max_fraction * max(Xp[i, 4] * Xp[i, 6], 0.0)]
             if not frag:
-                j = self._grown_blob(i, Xp, z, objs, owner, refused)
+                j = self._grown_blob(i, Xp, z, objs, owner, refused) if cfg.keep_grown_blob else -1
                 if j >= 0:  # the target regained the rest of its blob: keep it at once
                     owner[j] = i
                     out[i] = j

@@ -318,3 +318,32 @@ def test_a_blob_holding_two_confirmed_llts_starts_a_new_llt():
     ids = {t.track_id for t in res.tracks}
     res = tr.update(frame(15, together=True))
     assert len(res.created) == 1 and res.created[0] not in ids
+
+
+def test_side_by_side_fragments_are_not_merged():
+    # a two-person blob (46×60) splits into two 20-px-wide people: not one person's parts
+    from hmtt.detection.blobs import blob_from_mask
+
+    def frame(k, spans):
+        out = []
+        for a, b in spans:
+            m = np.zeros((200, 300), bool)
+            m[60:120, a + k:b + k] = True
+            out.append(blob_from_mask(m))
+        return out
+
+    tr = LowLevelTracker(LowLevelConfig(split_coast_frames=0))
+    for k in range(15):
+        res = tr.update(frame(k, [(100, 146)]))
+    (t,) = res.tracks
+    assert t.confirmed
+    res = tr.update(frame(15, [(100, 120), (126, 146)]))
+    assert len(res.created) == 2 and t.track_id not in res.assignment
+
+
+def test_keep_grown_blob_can_be_switched_off():
+    tr = LowLevelTracker(LowLevelConfig(keep_grown_blob=False))
+    for k in range(15):
+        tr.update(_person_blobs(k, [(0, 36)]))
+    res = tr.update(_person_blobs(15, [(0, 60)]))
+    assert len(res.created) == 1  # Fig. 5.23: the abrupt change starts a second LLT
