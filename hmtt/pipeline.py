@@ -47,7 +47,12 @@ def _detection_config():
 def _lowlevel_config():
     from hmtt.lowlevel.config import LowLevelConfig
 
-    return LowLevelConfig()
+    # In the hierarchy the LLT bank runs the thesis's track management (§5.4.4, Fig. 5.23):
+    # a split or regrown blob starts a new LLT, and the high level joins them (multiple LLT
+    # correspondence, §5.5.9.2). The coasting/grow-back extensions help the motion-only
+    # tracker but cost identities here: synth groups + pf-crossing seeds 0-2, permanently
+    # broken IDs 2 with them off vs 4 on (measured at 2b372a3).
+    return LowLevelConfig(split_coast_frames=0, keep_grown_blob=False)
 
 
 def _highlevel_config():
@@ -83,11 +88,20 @@ def _load_pipeline_config(config: Any) -> PipelineConfig:
         if unknown:
             raise ConfigError(f"{p}: unknown table(s) {unknown}; valid tables are "
                               "['detection', 'highlevel', 'lowlevel'].")
+        base = PipelineConfig()
+
+        def table(name: str, cls):
+            # keys the file leaves out keep the pipeline's own defaults, not the class's
+            given = data.get(name, {})
+            if not isinstance(given, dict):
+                raise ConfigError(f"[{name}] must be a table. Got {type(given).__name__}.")
+            return config_from_dict(cls, {**config_to_dict(getattr(base, name)), **given},
+                                    where=name)
+
         try:
-            return PipelineConfig(
-                detection=config_from_dict(DetectionConfig, data.get("detection", {}), where="detection"),
-                lowlevel=config_from_dict(LowLevelConfig, data.get("lowlevel", {}), where="lowlevel"),
-                highlevel=config_from_dict(HighLevelConfig, data.get("highlevel", {}), where="highlevel"))
+            return PipelineConfig(detection=table("detection", DetectionConfig),
+                                  lowlevel=table("lowlevel", LowLevelConfig),
+                                  highlevel=table("highlevel", HighLevelConfig))
         except ConfigError as exc:
             raise ConfigError(f"{p}: {exc}") from exc
     raise ConfigError(f"config must be a PipelineConfig or a TOML path. Got {type(config).__name__}.")

@@ -31,3 +31,25 @@ def test_pf_needs_ground_truth(tmp_path):
         cv2.imwrite(str(tmp_path / f"{i:04d}.png"), np.zeros((20, 30, 3), np.uint8))
     with pytest.raises(ConfigError, match="ground truth"):
         TRACKERS["pf"](open_sequence(str(tmp_path)), quiet=True)
+
+
+def test_hierarchy_runs_the_thesis_llt_management_and_toml_keeps_pipeline_defaults(tmp_path):
+    from hmtt.lowlevel.config import LowLevelConfig
+    from hmtt.lowlevel.pipeline import MotionTrackingConfig
+    from hmtt.pipeline import PipelineConfig, _load_pipeline_config
+
+    assert PipelineConfig().lowlevel.split_coast_frames == 0
+    assert PipelineConfig().lowlevel.keep_grown_blob is False
+    # the motion-only tracker keeps the LLT extensions on
+    assert MotionTrackingConfig().lowlevel == LowLevelConfig()
+    assert LowLevelConfig().split_coast_frames > 0
+    p = tmp_path / "c.toml"
+    p.write_text("[lowlevel]\ngate_confidence = 0.95\n[highlevel]\nmotion_cues = false\n")
+    cfg = _load_pipeline_config(p)
+    assert cfg.lowlevel.gate_confidence == 0.95 and cfg.lowlevel.split_coast_frames == 0
+    assert cfg.highlevel.motion_cues is False
+    p.write_text("[lowlevel]\nsplit_coast_frames = 3\n")
+    assert _load_pipeline_config(p).lowlevel.split_coast_frames == 3
+    p.write_text("lowlevel = 3\n")
+    with pytest.raises(ConfigError, match="must be a table"):
+        _load_pipeline_config(p)
