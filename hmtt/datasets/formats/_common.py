@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Callable, Iterable, TypeVar
+from typing import Callable, Iterable, Iterator, TypeVar
 
 from lxml import etree
 
@@ -220,3 +220,17 @@ def box_only_losses(ann, format_name: str) -> list[str]:
     if c := sum(1 for r in singles if r.occluded or r.occluded_regions or not r.visible):
         out.append(f"occlusion/visibility flags of {c} records")
     return out
+
+
+def dataset_frames(tree: etree._ElementTree, path) -> Iterator[tuple[int, etree._Element]]:
+    """``(frame number, <frame> element)`` of a CAVIAR / PETS ``<dataset>`` document, in
+    document order; anything but ``<frame>`` children (comments aside) is a FormatError."""
+    root = tree.getroot()
+    if root.tag != "dataset":
+        raise FormatError(f"root element is <{root.tag}>, expected <dataset>", **where(path, root))
+    for fr in root:
+        if not isinstance(fr.tag, str):
+            continue
+        if fr.tag != "frame":
+            raise FormatError(f"unexpected <{fr.tag}> in <dataset>", **where(path, fr))
+        yield parse_int(fr.get("number"), "frame number", path, fr), fr

@@ -72,8 +72,8 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord, attrs
-from hmtt.datasets.formats._common import (fmt_num, frame_range, located, parse_float,
-                                           parse_centre_box, parse_int, record_box,
+from hmtt.datasets.formats._common import (dataset_frames, fmt_num, frame_range, located,
+                                           parse_float, parse_centre_box, parse_int, record_box,
                                            recordless_targets, split_attrs, where,
                                            write_centre_box)
 from hmtt.datasets.xmlsafe import parse_xml
@@ -229,17 +229,10 @@ def _read_entity(el, number: int, kind: Kind, path) -> TargetRecord:
 
 def from_tree(tree: etree._ElementTree, path: str) -> Annotation:
     root = tree.getroot()
-    if root.tag != "dataset":
-        raise FormatError(f"root element is <{root.tag}>, expected <dataset>", **where(path, root))
     records: list[TargetRecord] = []
     seen: dict[tuple, int] = {}
     numbers: list[int] = []
-    for fr in root:
-        if not isinstance(fr.tag, str):
-            continue
-        if fr.tag != "frame":
-            raise FormatError(f"unexpected <{fr.tag}> in <dataset>", **where(path, fr))
-        number = parse_int(fr.get("number"), "frame number", path, fr)
+    for number, fr in dataset_frames(tree, path):
         numbers.append(number)
         for lst in fr:
             if not isinstance(lst.tag, str):

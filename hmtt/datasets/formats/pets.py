@@ -25,7 +25,7 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, TargetRecord
-from hmtt.datasets.formats._common import (box_only_losses, frame_range, located,
+from hmtt.datasets.formats._common import (box_only_losses, dataset_frames, frame_range, located,
                                            parse_centre_box, parse_int, record_box,
                                            recordless_targets, where, write_centre_box)
 from hmtt.datasets.xmlsafe import parse_xml
@@ -36,17 +36,10 @@ __all__ = ["read", "write", "losses", "to_bytes", "from_tree"]
 
 def from_tree(tree: etree._ElementTree, path: str) -> Annotation:
     root = tree.getroot()
-    if root.tag != "dataset":
-        raise FormatError(f"root element is <{root.tag}>, expected <dataset>", **where(path, root))
     records = []
     seen: dict[tuple[int, int], int] = {}
     numbers: list[int] = []
-    for fr in root:
-        if not isinstance(fr.tag, str):
-            continue
-        if fr.tag != "frame":
-            raise FormatError(f"unexpected <{fr.tag}> in <dataset>", **where(path, fr))
-        number = parse_int(fr.get("number"), "frame number", path, fr)
+    for number, fr in dataset_frames(tree, path):
         if number in numbers:
             raise FormatError(f"frame {number} is listed twice", **where(path, fr))
         numbers.append(number)
