@@ -43,7 +43,7 @@ def _match(gt_boxes: dict[int, tuple], pred_boxes: dict[int, tuple], thr: float 
     return {g[i]: p[j] for i, j in zip(r, c) if iou[i, j] >= thr}
 
 
-def synthetic(scenario: str, seed: int = 0) -> dict:
+def synthetic(scenario: str, seed: int = 0, config=None) -> dict:
     from hmtt.datasets.synth import HIGHLIGHT, OVERLAY, SHADOW, generate
     from hmtt.detection.classes import PixelClass
     from hmtt.detection.regions import SceneRegions
@@ -59,7 +59,7 @@ def synthetic(scenario: str, seed: int = 0) -> dict:
     switches = 0
     isolated_frames = 0
     created = set()
-    for step in track_sequence(scene, regions=SceneRegions(roi=scene.roi)):
+    for step in track_sequence(scene, config, regions=SceneRegions(roi=scene.roi)):
         i = step.frame.index
         truth = scene.class_truth(i)
         inroi = truth != OVERLAY

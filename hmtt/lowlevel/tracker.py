@@ -23,7 +23,8 @@ observations might correspond to the same target"; switched off by ``merge_fragm
 False`` and ``split_coast_frames = 0``): (a) blob fragments whose centroids lie in the box
 of an LLT's predicted ellipse (an LLT that has been confirmed) are joined into one
 observation (union of their masks) when the union is inside its gate and nearer than each
-fragment; (b) a confirmed LLT whose blob shrank to fragments outside its gate coasts
+fragment; (b) a confirmed LLT (or a once-confirmed one that has missed at most
+``split_coast_frames`` frames) whose blob shrank to fragments outside its gate coasts
 ``split_coast_frames`` frames, the fragments explained by it (no new LLTs), then keeps the
 largest one (re-initialised, tentative until it settles); (c) a confirmed LLT whose blob
 grew back around its prediction (the legs reappear) keeps the grown blob, unless another
@@ -516,7 +517,9 @@ class LowLevelTracker:
                          chosen: np.ndarray, refused: np.ndarray) -> dict[int, int]:
         """Confirmed LLTs over a split blob (§5.4.4 extension, ``split_coast_frames``).
 
-        An LLT that is confirmed (or already coasting over a split) and has no observation
+        An LLT that is confirmed (or already coasting over a split, or was confirmed before
+        and has missed at most ``split_coast_frames`` frames: re-initialised on a fragment,
+        it is tentative while its blob flickers between part and whole) and has no observation
         in its gate, while observations in nobody's gate lie with their centroid in the
         box of its predicted ellipse and have at most ``split_max_fraction`` of its
         predicted ellipse area ``h·w`` (parts of the target; an observation just outside
@@ -529,7 +532,8 @@ class LowLevelTracker:
         cfg = self.config
         out: dict[int, int] = {}
         for i, t in enumerate(self._tracks):
-            if chosen[i] >= 0 or not (t.status is TrackStatus.CONFIRMED or t.split_frames > 0):
+            if chosen[i] >= 0 or not (t.status is TrackStatus.CONFIRMED or t.split_frames > 0
+                                       or (t.ever_confirmed and t.misses <= cfg.split_coast_frames)):
                 continue
             box = state_ellipse(Xp[i]).bounding_box()
             x0, y0, bw, bh = box.xywh

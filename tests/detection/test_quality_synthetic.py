@@ -101,8 +101,10 @@ def test_no_identity_switch_on_isolated_targets(conditions_run):
 
 
 def test_switch_band_on_the_noisy_crossing_scene():
-    # pf-crossing (Chapter 4 scene, strong sensor noise): measured 2 switches in 536
-    # isolated frames (4 before fragments merging / split rules), both detection failures
-    # (a person cut into two halves each with its LLT; a 15×37 camouflaged person lost)
+    # pf-crossing (Chapter 4 scene, strong sensor noise, camouflage strips): measured 1
+    # switch in 536 isolated frames (4 before fragments merging / split rules, 2 before
+    # the split rule covered once-confirmed tentative LLTs): target 1's blob merges with
+    # the ghost it left in the background model (it stood there during training) and the
+    # merged blob starts a new LLT, as the thesis's track management does for any merge
     _, switches, isolated = _run("pf-crossing")
-    assert isolated > 500 and switches <= 2
+    assert isolated > 500 and switches <= 1

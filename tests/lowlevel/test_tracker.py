@@ -262,6 +262,23 @@ def test_confirmed_llt_coasts_over_a_split_then_keeps_the_largest_fragment():
     assert len(tr.update(_person_blobs(15, [(0, 36)])).created) == 1
 
 
+def test_a_flickering_blob_keeps_one_llt():
+    # camouflage: the legs vanish and come back frame after frame (pf-crossing's strips).
+    # After re-initialising on a fragment the LLT is tentative; it still explains the next
+    # shrink (it was confirmed and has missed at most split_coast_frames frames) instead
+    # of a second LLT taking the fragments while the first takes the whole blobs.
+    cfg = LowLevelConfig(merge_fragments=False, split_coast_frames=2)
+    tr, tid = _settled_on_blobs(cfg)
+    pattern = [(0, 36)] * 3 + [(0, 60)] + [(0, 36)] * 3 + [(0, 60)] * 2 + [(0, 36)]
+    for k, part in enumerate(pattern, start=15):
+        res = tr.update(_person_blobs(k, [part]))
+        assert res.created == () and res.assignment == (tid,), k
+    # the rule needs the LLT to have been confirmed: a never-confirmed one still spawns
+    tr = LowLevelTracker(cfg)
+    tr.update(_person_blobs(0, [(0, 60)]))
+    assert len(tr.update(_person_blobs(1, [(0, 36)])).created) == 1
+
+
 def test_a_fragment_claimed_by_another_confirmed_llt_is_not_merged():
     # two people side by side, each with its confirmed LLT: their blobs are never joined
     from hmtt.detection.blobs import blob_from_mask
