@@ -57,6 +57,9 @@ N_FEATURES = len(FEATURE_WEIGHTS)
 # each feature's range over RGB ∈ [0, 255]³, for the normalisation to [0, 255]
 _FMIN = 255 * np.minimum(FEATURE_WEIGHTS, 0).sum(axis=1)
 _FSPAN = 255 * np.abs(FEATURE_WEIGHTS).sum(axis=1)
+_WEIGHTS32 = FEATURE_WEIGHTS.astype(np.float32)
+_FMIN32 = _FMIN.astype(np.float32)
+_SCALE32 = (255.0 / _FSPAN).astype(np.float32)
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,13 +107,17 @@ def feature_bins(rgb: np.ndarray, n_bins: int = 64,
     (F, ...) uint8 ndarray of bin indices in ``[0, n_bins)``.
     """
     idx = np.arange(N_FEATURES) if features is None else np.asarray(features, dtype=int)
-    w = FEATURE_WEIGHTS[idx]  # (F, 3)
-    flat = np.asarray(rgb, dtype=np.int32).reshape(-1, 3)
-    values = w @ flat.T  # (F, N): F = w·RGB
-    # normalise to [0, 255] by the feature's own range, then K bins: floor(v' K / 256)
-    scaled = (values - _FMIN[idx, None]) * 255 // _FSPAN[idx, None]
-    bins = (scaled * n_bins) >> 8
-    return bins.astype(np.uint8).reshape((len(idx),) + np.shape(rgb)[:-1])
+    flat = np.asarray(rgb, dtype=np.float32).reshape(-1, 3)
+    # F = w·RGB as one BLAS product; values are small integers (|F| <= 1020), exact in
+    # float32, and so are the two floors below: floor((F − F_min)·255 / span) (the product
+    # by 255/span rounds to the same integer part for every 8-bit RGB, tested exhaustively)
+    # then floor(v'·K / 256), a division by a power of two
+    values = _WEIGHTS32[idx] @ flat.T  # (F, N)
+    values -= _FMIN32[idx, None]
+    values *= _SCALE32[idx, None]
+    np.floor(values, out=values)
+    values *= np.float32(n_bins / 256.0)
+    return values.astype(np.uint8).reshape((len(idx),) + np.shape(rgb)[:-1])
 
 
 def epanechnikov_weights(ellipse: Ellipse, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -136,8 +143,8 @@ def histograms(bins: np.ndarray, weights: np.ndarray, n_bins: int) -> np.ndarray
     w = np.asarray(weights, dtype=float).reshape(-1)
     offsets = (np.arange(f) * n_bins)[:, None]
     h = np.bincount((b + offsets).ravel(), weights=np.broadcast_to(w, b.shape).ravel(),
-                    minlength=f * n_bins).reshape(f, n_bins)
-    total = h.sum(axis=1, keepdims=True)
+                    minlength=f * n_bins).reshape(f, n_bins).astype(np.float64, copy=False)
+    total = h.sum(axis=1, keepdims=True)  # (bincount of no pixels is int64: cast above)
     return np.divide(h, total, out=np.zeros_like(h), where=total > 0)
 
 

@@ -35,6 +35,13 @@ def _grid(x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
     return xs, ys
 
 
+def _weighted_histograms(crop: np.ndarray, weights: np.ndarray, features, n_bins: int) -> np.ndarray:
+    """Histograms of the crop's pixels with a nonzero weight (only those are binned: the
+    ring is a third of its box, the kernel ellipse π/4 of its own)."""
+    keep = weights > 0
+    return histograms(feature_bins(crop[keep], n_bins, features), weights[keep], n_bins)
+
+
 def target_histograms(image: np.ndarray, ellipse: Ellipse, *, silhouette: np.ndarray | None = None,
                       excluded: np.ndarray | None = None, features=None,
                       cfg: AppearanceConfig = AppearanceConfig()) -> np.ndarray:
@@ -61,8 +68,7 @@ def target_histograms(image: np.ndarray, ellipse: Ellipse, *, silhouette: np.nda
         weights = weights * silhouette[y0:y1, x0:x1]
     if excluded is not None:
         weights = weights * ~excluded[y0:y1, x0:x1]
-    bins = feature_bins(image[y0:y1, x0:x1], cfg.n_bins, features)
-    return histograms(bins, weights, cfg.n_bins)
+    return _weighted_histograms(image[y0:y1, x0:x1], weights, features, cfg.n_bins)
 
 
 def ring_histograms(image: np.ndarray, ellipse: Ellipse, *, features=None,
@@ -77,8 +83,7 @@ def ring_histograms(image: np.ndarray, ellipse: Ellipse, *, features=None,
     weights = ring_weights(ellipse, xs, ys, cfg)
     if exclude is not None:
         weights = weights * ~exclude[y0:y1, x0:x1]
-    bins = feature_bins(image[y0:y1, x0:x1], cfg.n_bins, features)
-    return histograms(bins, weights, cfg.n_bins)
+    return _weighted_histograms(image[y0:y1, x0:x1], weights, features, cfg.n_bins)
 
 
 def region_histograms(image: np.ndarray, ellipse: Ellipse, *, features=None,

@@ -39,6 +39,21 @@ def test_feature_ranges_map_to_all_bins():
     assert b.shape == (49, 50, 50) and b.max() == 15 and b.min() == 0
 
 
+def test_feature_bins_equal_the_integer_formula():
+    # the float32 product must floor exactly as floor(floor((F - Fmin)·255/span)·K/256) in
+    # integers (checked on all 2^24 colours when written; here every 5th level per channel
+    # plus both ends, for K = 64 and two others)
+    levels = np.unique(np.r_[np.arange(0, 256, 5), 254, 255])
+    rgb = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), -1).reshape(-1, 3)
+    w = FEATURE_WEIGHTS.astype(np.int64)
+    v = w @ rgb.T
+    fmin = 255 * np.minimum(w, 0).sum(axis=1)[:, None]
+    span = 255 * np.abs(w).sum(axis=1)[:, None]
+    for k in (64, 16, 100):
+        ref = (((v - fmin) * 255 // span) * k) >> 8
+        assert np.array_equal(feature_bins(rgb.astype(np.uint8), n_bins=k), ref)
+
+
 def test_epanechnikov_kernel_and_histogram():
     e = Ellipse(5, 5, 8, 4, 0.0)
     assert epanechnikov_weights(e, np.array([5.0]), np.array([5.0]))[0] == 1.0
