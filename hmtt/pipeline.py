@@ -216,6 +216,19 @@ def _check_length(sequence: Sequence, need: int, cfg) -> None:
             f"{cfg.threshold_frames} = {need}); lower them in the [detection] table of the config")
 
 
+def _regroup(records: list[TargetRecord], single: int, gid: int, first: int, now: int) -> None:
+    """Fig. 5.45 in the output: the single HLT ``single`` followed people who entered
+    together until they split at frame ``now``; its records from ``first`` to ``now - 1``
+    become records of the revealed group ``gid`` (members unknown then: none listed)."""
+    for k, r in enumerate(records):
+        if r.target_id == single and r.kind is Kind.SINGLE and first <= r.frame < now:
+            a = dict(r.attributes)
+            a["mode"] = "group"
+            a["regrouped_from"] = single
+            records[k] = TargetRecord(r.frame, gid, Kind.GROUP, box=r.box, source=r.source,
+                                      attributes=attrs(a))
+
+
 def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, quiet: bool = False,
              keep_layers: bool = False) -> TrackingOutput:
     """Run the hierarchical tracker (Chapter 5) over a sequence."""
@@ -281,6 +294,8 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
                 records.append(TargetRecord(frame.number, s.hlt_id, Kind.SINGLE, ellipse=s.ellipse,
                                             box=s.box, occluded=s.occluded, source=Source.TRACKER,
                                             attributes=attrs(a)))
+        for single, gid, first in hr.regrouped:
+            _regroup(records, single, gid, first, frame.number)
         for e in hr.events:
             events.append(Event(e.kind, e.frame, e.targets, e.partners, e.group, e.end_frame))
         for t in lr.confirmed:

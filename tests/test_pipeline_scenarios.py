@@ -57,6 +57,27 @@ def test_groups_group_tracker_and_grouped_events_near_the_ground_truth(groups):
     assert exiting and abs(exiting[0].frame - 26) <= 3  # ground truth: exiting 26-35
 
 
+def test_groups_people_who_entered_together_are_revealed_as_a_group_when_they_split():
+    # 3 and 4 enter together (one blob, one HLT) and split at ~173-178 (3 then exits):
+    # Fig. 5.45 - the HLT was a group; each person then has one tracker of its own, and
+    # the HLT's records before the split are the revealed group's (kind group)
+    out, d, per = _run("groups", 215)
+    ids3, ids4 = per[3]["result_ids"], per[4]["result_ids"]
+    assert len(ids3) == 1 and len(ids4) == 1 and ids3 != ids4, (ids3, ids4)
+    for t in (3, 4):
+        assert per[t]["permanently_broken"] == 0 and per[t]["temporarily_broken"] == 0
+    regrouped = [r for r in out.result.records if r.kind == Kind.GROUP
+                 and dict(r.attributes).get("regrouped_from") is not None]
+    assert regrouped, "no record of the revealed group"
+    first, last = min(r.frame for r in regrouped), max(r.frame for r in regrouped)
+    assert first <= 25 and 170 <= last <= 190, (first, last)  # ground truth: group 24-172
+    gid = regrouped[0].target_id
+    group_events = [e for e in out.result.events if e.kind == EventKind.GROUP and e.group == gid]
+    assert group_events and group_events[0].frame == first
+    # the leaving person is not swallowed as a fragment of the other: it is tracked
+    assert per[3]["matched_frames"] >= 5
+
+
 def test_pf_crossing_identities_through_the_complete_occlusion():
     # target 2 is completely hidden behind target 1 for frames 143-157, then they split
     out, d, per = _run("pf-crossing", 180)
@@ -66,3 +87,22 @@ def test_pf_crossing_identities_through_the_complete_occlusion():
     # target 2 is small and poorly segmented in the strong noise (measured: 23 of its 180
     # frames matched at IoU 0.5); its one tracker must be there
     assert per[2]["matched_frames"] >= 15
+
+
+def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
+    from hmtt.annotations import Source, TargetRecord, attrs
+    from hmtt.geometry import Box
+    from hmtt.pipeline import _regroup
+
+    def rec(frame, tid, kind=Kind.SINGLE):
+        return TargetRecord(frame, tid, kind, box=Box(1, 2, 3, 4), source=Source.TRACKER,
+                            attributes=attrs({"mode": "mbt"}))
+
+    records = [rec(4, 2), rec(5, 2), rec(5, 3), rec(6, 2), rec(7, 2)]
+    _regroup(records, single=2, gid=9, first=5, now=7)
+    got = [(r.frame, r.target_id, r.kind) for r in records]
+    assert got == [(4, 2, Kind.SINGLE), (5, 9, Kind.GROUP), (5, 3, Kind.SINGLE),
+                   (6, 9, Kind.GROUP), (7, 2, Kind.SINGLE)]
+    a = dict(records[1].attributes)
+    assert a["mode"] == "group" and str(a["regrouped_from"]) == "2"
+    assert records[1].box == Box(1, 2, 3, 4) and not records[1].members

@@ -29,6 +29,7 @@ class HighLevelConfig:
     max_lost_frames: int = 75  # frames a lost single-target HLT waits for identity recovery (default)
     max_abt_frames: int = 150  # frames an HLT may be tracked by ABT alone before it counts as lost (default)
     split_min_area: float = 0.25  # a blob splitting off a single HLT must have this share of its area to reveal a group (Fig. 5.45, default)
+    split_abt_frames: int = 5  # an HLT that lost its blob at most this many frames ago (ABT meanwhile) can still reveal a group: the parts' LLTs take a few frames to confirm (Fig. 5.45, default)
     recovery_distance: float = 1.0  # a new LLT may take over an ABT-tracked HLT within this × max(h, w) of it (§5.5.8, default)
     merge_fragments: bool = True  # top-down: merge small blobs inside a tracked target's ellipse into one observation (§5.5.9, default)
     merge_scale: float = 1.25  # a fragment's centre must lie inside the predicted ellipse scaled by this (default)
@@ -51,6 +52,8 @@ class HighLevelConfig:
             raise ValueError(f"min_hlt_area must be in [0, 1). Got {self.min_hlt_area}.")
         if not 0 <= self.abt_min_foreground <= 1:
             raise ValueError(f"abt_min_foreground must be in [0, 1]. Got {self.abt_min_foreground}.")
+        if self.split_abt_frames < 0:
+            raise ValueError(f"split_abt_frames must be >= 0. Got {self.split_abt_frames}.")
         if self.group_memory < 0:
             raise ValueError(f"group_memory must be >= 0. Got {self.group_memory}.")
         if self.reselect_every < 1:

@@ -104,6 +104,10 @@ class HighLevelResult:
     frame: int
     trackers: tuple[HLTSnapshot, ...]
     events: tuple[HLTEvent, ...]
+    # (single HLT id, group HLT id, first frame): a group revealed by a split (Fig. 5.45)
+    # over a single HLT that had followed the pair since it appeared; that HLT's records
+    # from the first frame up to the previous frame were the group's
+    regrouped: tuple[tuple[int, int, int], ...] = ()
 
 
 @dataclass
@@ -129,10 +133,13 @@ class _HLT:
     from_split: bool = False
     velocity: tuple[float, float] = (0.0, 0.0)
     areas: list[float] = field(default_factory=list)  # observed silhouette areas, last frames
+    area_ellipses: list[Ellipse] = field(default_factory=list)  # the ellipse of each of those frames
     last_distance: float = 0.0
     mask: Mask | None = None  # silhouette of the frame's observation
+    last_mask: Mask | None = None  # silhouette of the last observation
     revealed: bool = False  # a group tracker revealed by a split (Fig. 5.45), without LLT
     members_ever: set[int] = field(default_factory=set)  # a group's members over its lifetime
+    interacted: bool = False  # ever grouping, grouped or splitting with another HLT
 
 
 class HighLevelTracker:
@@ -153,6 +160,8 @@ class HighLevelTracker:
         self._hlts: dict[int, _HLT] = {}
         self._llt_owner: dict[int, int] = {}  # LLT id -> HLT id
         self._next_id = 1
+        self._regrouped: list[tuple[int, int, int]] = []  # this frame's (single, group, first frame)
+        self._live_llts: dict = {}  # this frame's LLTs by id
         self._frame = -1
         self._interactions: dict[int, InteractionState] = {}
         self._grouping_pairs: set[tuple[int, int]] = set()
@@ -164,9 +173,10 @@ class HighLevelTracker:
         ``merge_scale``; the nearest target in normalised radius when several contain it)
         and that are smaller than ``split_min_area`` of that target's area are fragments of
         it (a head or the legs cut off by the segmentation): they are merged with the
-        largest blob of that target into one observation. A blob at least that large is
-        kept apart, so a person splitting off a target that entered with others still
-        reveals the group (Fig. 5.45). Returns the observations (Blob) in their order, a
+        largest blob of that target into one observation. A blob at least that large, or
+        one standing beside the largest blob rather than above or below it
+        (:meth:`_side_by_side`), is kept apart, so a person splitting off a target that
+        entered with others still reveals the group (Fig. 5.45). Returns the observations (Blob) in their order, a
         merged blob taking the place of its largest part."""
         obs = tuple(observations)
         cfg = self.config
@@ -191,7 +201,10 @@ class HighLevelTracker:
                 continue
             main = max(js, key=lambda j: (obs[j].area, -j))
             limit = cfg.split_min_area * max(preds[k].area, 1.0)
-            frags = [j for j in js if j != main and obs[j].area < limit]
+            # a part cut off a person (head, legs) lies within its horizontal extent; a
+            # blob beside the main one is another person moving away (Fig. 5.45)
+            frags = [j for j in js if j != main and obs[j].area < limit
+                     and not self._side_by_side(obs[j].mask, obs[main].mask)]
             if not frags:
                 continue
             m = obs[main].mask
@@ -272,6 +285,7 @@ class HighLevelTracker:
             h.updating = False
             h.mask = None
         live = {t.track_id: t for t in llt_result.tracks}
+        self._live_llts = live
         # forget removed LLTs
         for t in llt_result.removed:
             owner = self._llt_owner.pop(t.track_id, None)
@@ -316,7 +330,8 @@ class HighLevelTracker:
         self._scene_events(events)
         snaps = tuple(self._snapshot(h) for _, h in sorted(self._hlts.items()))
         events.sort(key=lambda e: (e.kind.value, e.targets, e.partners))
-        return HighLevelResult(frame, snaps, tuple(events))
+        regrouped, self._regrouped = tuple(self._regrouped), []
+        return HighLevelResult(frame, snaps, tuple(events), regrouped)
 
     # ------------------------------------------------------------------ MBT
     def _motion_update(self, h: _HLT, t, image: np.ndarray, foreground) -> None:
@@ -329,8 +344,10 @@ class HighLevelTracker:
         h.lost_frames = 0
         h.abt_frames = 0
         h.mask = t.blob.mask if t.blob is not None else None
+        h.last_mask = h.mask
         h.areas = (h.areas + [float(h.mask.area if h.mask is not None else t.ellipse.area)]
                    )[-_AREA_MEMORY:]
+        h.area_ellipses = (h.area_ellipses + [t.ellipse])[-_AREA_MEMORY:]
         if h.is_group:
             h.mode = Mode.GROUP
             return
@@ -449,39 +466,70 @@ class HighLevelTracker:
         self._update_appearance(h, image, foreground, silhouette=mask.to_full(ww, hh))
         h.scene = next_scene_status(None, in_roi, in_border, from_split=h.from_split,
                                     cfg=cfg.scene)
+        # entering / appearing are dated from the first frame of the LLT that revealed the
+        # target (its blob's first detection): the HLT only exists once the LLT is
+        # confirmed, a few frames later, but the target entered (appeared) when it was seen
+        start = min(int(t.first_frame), self._frame)
         if h.scene == SceneStatus.ENTERING:
-            events.append(HLTEvent(EventKind.ENTERING, self._frame, (h.hlt_id,)))
+            events.append(HLTEvent(EventKind.ENTERING, start, (h.hlt_id,)))
         elif h.scene == SceneStatus.APPEARING:
-            events.append(HLTEvent(EventKind.APPEARING, self._frame, (h.hlt_id,)))
+            events.append(HLTEvent(EventKind.APPEARING, start, (h.hlt_id,)))
         else:
             events.append(HLTEvent(EventKind.OBSERVED, self._frame, (h.hlt_id,)))
         if parent is not None:
             self._reveal_group(parent, h, image, foreground, events)
 
     def _split_parent(self, t, mask: Mask) -> int | None:
-        """The single HLT in MBT this confirmed LLT splits off (Fig. 5.45): one not in
+        """The single HLT in MBT (now or until at most ``split_abt_frames`` ago) this
+        confirmed LLT splits off (Fig. 5.45): one not in
         interaction with others, whose safety area holds the LLT's centre, whose current
         observation is another blob standing beside this person-sized one, and whose observed area was recently at least
         ``split_min_area`` larger than now by the new part's size (it was following several
-        people) — or whose ellipse still holds the new part of a substantial size."""
+        people; the LLT's centre in its safety area now or when its area peaked) — or whose
+        ellipse still holds the new part of a substantial size."""
         cfg = self.config
         x, y = t.ellipse.cx, t.ellipse.cy
         for hid, h in sorted(self._hlts.items()):
-            if h.is_group or not h.observed or h.pool is None or h.interaction.is_grouped \
-                    or h.interaction.is_grouping or not h.areas:
+            # in MBT now, or -- a target that never met anybody, so perhaps people who
+            # entered together -- until a few frames ago: its blob may have split into parts
+            # that were all outside its gate and are only now confirmed LLTs (``now`` = 0)
+            fresh = (not h.observed and not h.interacted and h.abt_frames <= cfg.split_abt_frames
+                     and h.lost_frames <= cfg.split_abt_frames and h.last_mask is not None
+                     and self._parts_under(h) >= 2)
+            if h.is_group or not (h.observed or fresh) or h.pool is None \
+                    or h.interaction.is_grouped or h.interaction.is_grouping or not h.areas:
                 continue
-            if not self._apart(t, h) or not self._side_by_side(mask, h.mask):
+            if not self._apart(t, h):
                 continue
+            if h.observed and not self._side_by_side(mask, h.mask):
+                continue
+            if not h.observed and not (mask.bounding_box().w
+                                       <= 0.75 * h.last_mask.bounding_box().w):
+                continue  # a part of the lost blob is narrower than the people it held
             if mask.area < cfg.min_hlt_area * self._roi.size:
                 continue  # not person-sized: a fragment
             inside = float(h.ellipse.normalised_radius2(x, y)) <= 1.0
             near = float(safety_ellipse(h.ellipse, cfg.appearance).normalised_radius2(x, y)) <= 1.0
-            peak, now = max(h.areas), h.areas[-1]
+            k = int(np.argmax(h.areas))
+            peak, now = h.areas[k], (h.areas[-1] if h.observed else 0.0)
             if inside and mask.area >= cfg.split_min_area * max(h.ellipse.area, 1.0):
                 return hid
+            # near the target now, or near where it was when it covered the most: its LLT may
+            # already follow the other part (the first to split off a pair that entered
+            # together, Fig. 5.45)
+            near = near or (k < len(h.area_ellipses) and float(safety_ellipse(
+                h.area_ellipses[k], cfg.appearance).normalised_radius2(x, y)) <= 1.0)
             if near and peak - now >= 0.5 * mask.area and mask.area >= cfg.split_min_area * peak:
                 return hid
         return None
+
+    def _parts_under(self, h: _HLT) -> int:
+        """LLTs (tentative or confirmed) of no other HLT whose centre lies in ``h``'s last
+        observed box: two or more where its blob was are the parts of a split."""
+        x0, y0, w, hh = h.box.xywh
+        return sum(1 for lid, t in self._live_llts.items()
+                   if self._llt_owner.get(lid, h.hlt_id) == h.hlt_id
+                   and x0 <= t.ellipse.cx <= x0 + w and y0 <= t.ellipse.cy <= y0 + hh)
 
     @staticmethod
     def _side_by_side(a: Mask, b: Mask | None) -> bool:
@@ -574,7 +622,7 @@ class HighLevelTracker:
         h = _HLT(hid, is_group, t.ellipse, box, self._frame, llts={t.track_id})
         h.velocity = (float(t.state[1]), float(t.state[3]))
         h.observed = True
-        h.mask = t.blob.mask if t.blob is not None else None
+        h.mask = h.last_mask = t.blob.mask if t.blob is not None else None
         self._hlts[hid] = h
         self._llt_owner[t.track_id] = hid
         return h
@@ -639,6 +687,11 @@ class HighLevelTracker:
         g.mode = Mode.GROUP
         g.revealed = True
         self._hlts[g.hlt_id] = g
+        if not parent.interacted and parent.created < self._frame:
+            # it never met anybody: it followed the pair since it appeared, so its past
+            # records were the group's (they entered together)
+            g.created = parent.created
+            self._regrouped.append((parent_id, g.hlt_id, parent.created))
         if split.mask is not None and parent.mask is not None and split.mask.area > parent.mask.area:
             # the larger part keeps the parent's identity: it dominated the region the parent
             # tracked; the LLTs, regions and motion are exchanged, and the new target relearns
@@ -651,11 +704,13 @@ class HighLevelTracker:
             for lid in split.llts:
                 self._llt_owner[lid] = split.hlt_id
             split.areas = [float(split.mask.area)] if split.mask is not None else []
+            split.area_ellipses = [split.ellipse] if split.mask is not None else []
             split.pool = ModelPool(self.config.appearance)
             split.confident_updates = 0
             self._update_appearance(split, image, foreground, silhouette=self._silhouette_full(
                 split.mask, image.shape[1], image.shape[0]))
         parent.areas = [float(parent.mask.area)] if parent.mask is not None else []
+        parent.area_ellipses = [parent.ellipse] if parent.mask is not None else []
         parent.pool = ModelPool(self.config.appearance)
         parent.confident_updates = 0
         parent.occluded = False
@@ -793,6 +848,7 @@ class HighLevelTracker:
         self._grouping_pairs = pairs
         for hid, h in singles.items():
             h.interaction = states.get(hid, InteractionState())
+            h.interacted |= any(h.interaction.bits)
         # group membership and dissolution
         for gid, g in sorted(groups.items()):
             grouped = {hid for hid, s in states.items() if s.group == gid}

@@ -55,6 +55,19 @@ def test_a_large_part_is_not_merged_and_nothing_without_targets():
     assert len(off.merge_observations([body, head], W, H)) == 2
 
 
+def test_a_small_blob_beside_the_body_is_not_merged():
+    # a wide target (two people who entered together, one leaving at the side): the small
+    # blob beside the main one is another person, not a head or legs cut off (Fig. 5.45)
+    wide = Ellipse(50.0, 50.0, 60, 40, 0.0)  # 60 wide, 40 tall
+    t = _tracker_with(wide)
+    body = _rect_blob(28, 30, 22, 40, label=1)  # 880 px, columns 28..49
+    beside = _rect_blob(62, 40, 10, 20, label=2)  # 200 px < 25 % of 1885, columns 62..71
+    below = _rect_blob(32, 71, 14, 6, label=3)  # 84 px, under the body: merged
+    out = t.merge_observations([body, beside, below], W, H)
+    assert len(out) == 2
+    assert out[0].area == 880 + 84 and out[1] is beside
+
+
 def test_fragments_go_to_the_nearest_target():
     a = Ellipse(30.0, 50.0, 60, 20, np.pi / 2)
     b = Ellipse(52.0, 50.0, 60, 20, np.pi / 2)  # scaled ellipses overlap around x = 41
