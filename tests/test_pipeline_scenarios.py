@@ -106,3 +106,25 @@ def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
     a = dict(records[1].attributes)
     assert a["mode"] == "group" and str(a["regrouped_from"]) == "2"
     assert records[1].box == Box(1, 2, 3, 4) and not records[1].members
+
+
+def test_caviar_crossing_keeps_the_identities_of_2_and_3(shared_data):
+    # CAVIAR EnterExitCrossingPaths1front: ids 2 and 3 cross at frames 253-271 (issue 4).
+    # Measured: each keeps one HLT (ids [1] and [2]), IDSW 0, MOTA 0.049, IDF1 0.442.
+    from pathlib import Path
+
+    from hmtt.datasets import open_sequence
+    from hmtt.datasets.formats import load_annotation
+
+    seq_dir = shared_data / "caviar_EnterExitCrossingPaths1front"
+    regions = Path(__file__).resolve().parents[1] / "datasets" / "regions" / \
+        "caviar_EnterExitCrossingPaths1front.toml"
+    out = run_hmtt(open_sequence(seq_dir), regions=regions, quiet=True)
+    s = score(load_annotation(seq_dir / "feecp1gt.xml"),
+              with_low_level(out.result, out.low_level), EvalConfig()).to_json_dict()
+    per = {p["target"]: p for p in s["trajectory"]["per_target"]}
+    for target in (2, 3):
+        assert len(per[target]["result_ids"]) == 1, per[target]["result_ids"]
+        assert per[target]["permanently_broken"] == 0 and per[target]["temporarily_broken"] == 0
+    assert per[2]["result_ids"] != per[3]["result_ids"]
+    assert s["IDF1"] > 0.4 and s["MOTA"] > 0.0, (s["IDF1"], s["MOTA"])

@@ -48,6 +48,7 @@ from hmtt.highlevel.target_model import ring_histograms, target_histograms
 
 _OBS_VAR = 4.0  # pixels², observation noise of a blob centre added to an LLT's position covariance
 _AREA_MEMORY = 30  # frames of observed areas kept per HLT (split detection, Fig. 5.45)
+_PARTIAL_NEW_LLT = 10  # an LLT younger than this (frames) may be only a part of its HLT's target
 _CUT_SHARE = 0.95  # share inside given to a silhouette cut by the image border (not completely inside)
 _INSIDE_SHARE = 0.97  # an ellipse with less of its area rasterised in the image sticks out of it
 
@@ -334,7 +335,22 @@ class HighLevelTracker:
         return HighLevelResult(frame, snaps, tuple(events), regrouped)
 
     # ------------------------------------------------------------------ MBT
+    def _partial(self, h: _HLT, t, width: int, height: int) -> bool:
+        """Whether LLT ``t``'s blob is only a part of single HLT ``h``'s target (a head or
+        the legs the segmentation kept): much smaller than the target's recent silhouettes
+        and not cut by the image border (a target leaving shrinks for real)."""
+        if h.is_group or len(h.areas) < 3 or t.blob is None:
+            return False
+        if h.abt_frames == 0 and t.age >= _PARTIAL_NEW_LLT:
+            return False  # its own established LLT: the target's blob itself changed
+        b = t.blob.box
+        if b.x <= 1 or b.y <= 1 or b.x + b.w >= width - 1 or b.y + b.h >= height - 1:
+            return False
+        return t.blob.area < 0.5 * float(np.median(h.areas))
+
     def _motion_update(self, h: _HLT, t, image: np.ndarray, foreground) -> None:
+        if self._partial(h, t, image.shape[1], image.shape[0]):
+            return  # not the whole target: ABT locates it this frame (its LLT stays)
         prev = h.ellipse
         h.ellipse = t.ellipse
         h.box = t.box if not h.is_group else (t.blob.box if t.blob is not None else t.box)

@@ -127,3 +127,27 @@ def test_grouping_is_one_event_per_pair_stretch_and_groups_report_their_lifetime
     (e,) = t.finish()
     assert (e.kind, e.frame, e.end_frame, e.targets, e.group) == (EventKind.GROUP, 11, 12,
                                                                    (1, 2, 3), 9)
+
+
+def test_a_young_llt_on_a_part_of_the_target_is_a_partial_observation():
+    # an HLT that has followed a 1000-px person meets a new LLT on a 15x17 part of it (a
+    # torso or the legs): MBT would shrink the HLT onto the part, so ABT locates the person
+    from types import SimpleNamespace
+
+    person = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
+    t = _tracker_with(person)
+    h = t._hlts[1]
+    h.areas = [1000.0, 980.0, 1010.0]
+    part = _rect_blob(33, 40, 15, 17)  # 255 px < 50 % of the median 1000
+    young = SimpleNamespace(blob=part, age=2)
+    old = SimpleNamespace(blob=part, age=40)
+    assert t._partial(h, young, W, H)
+    assert not t._partial(h, old, W, H)  # its own established LLT: the blob itself changed
+    h.abt_frames = 3  # after ABT any LLT re-acquiring it is checked
+    assert t._partial(h, old, W, H)
+    whole = SimpleNamespace(blob=_rect_blob(31, 20, 20, 50), age=2)  # 1000 px
+    assert not t._partial(h, whole, W, H)
+    at_border = SimpleNamespace(blob=_rect_blob(0, 40, 15, 17), age=2)  # a target leaving
+    assert not t._partial(h, at_border, W, H)
+    h.areas = [1000.0, 1000.0]  # too little history to judge
+    assert not t._partial(h, young, W, H)
