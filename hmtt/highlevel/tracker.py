@@ -6,7 +6,9 @@ frame's observations *before* the LLT bank updates (top-down validation, Algorit
 
 1. **Matching module** (§5.5.1–5.5.2): an HLT whose LLT has a validated observation is in
    *motion-based tracking* (MBT): position and shape from the LLT, appearance updated while
-   the LLT is confirmed. A confirmed LLT without an HLT first tries to take over an existing
+   the LLT is confirmed — unless the LLT's blob is only a part of the target (a new LLT on
+   under half its usual silhouette area: :meth:`HighLevelTracker._partial`), when ABT
+   locates the target instead. A confirmed LLT without an HLT first tries to take over an existing
    single HLT without observation (identity recovery, §5.5.8, and multiple LLT correspondence,
    §5.5.9.2); otherwise a new HLT is instantiated — a *group* tracker when it lies over a
    collision zone of existing targets, else a single target (*entering*, or *appearing* when
@@ -20,8 +22,10 @@ frame's observations *before* the LLT bank updates (top-down validation, Algorit
    border are removed.
 
 Single targets that entered together are tracked as one HLT; when a part of it splits off as
-a separate confirmed blob, the HLT is recognised as a group (it becomes a dissolving group
-tracker) and new single HLTs are created for the parts (Fig. 5.45).
+a separate confirmed blob, the HLT is recognised as a group (a group tracker is created over
+it, the larger part keeps the HLT's id, the other is a new single HLT; Fig. 5.45). When that
+HLT never interacted with anybody it had followed the group since it appeared, and
+:attr:`HighLevelResult.regrouped` tells the caller to turn its past records into the group's.
 """
 
 from __future__ import annotations
