@@ -181,8 +181,8 @@ class HighLevelTracker:
         largest blob of that target into one observation. A blob at least that large, or
         one standing beside the largest blob rather than above or below it
         (:meth:`_side_by_side`), is kept apart, so a person splitting off a target that
-        entered with others still reveals the group (Fig. 5.45). Returns the observations (Blob) in their order, a
-        merged blob taking the place of its largest part."""
+        entered with others still reveals the group (Fig. 5.45). Returns the observations
+        (Blob) in their order, a merged blob taking the place of its largest part."""
         obs = tuple(observations)
         cfg = self.config
         singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
