@@ -56,6 +56,19 @@ _PARTIAL_NEW_LLT = 10  # an LLT younger than this (frames) may be only a part of
 _CUT_SHARE = 0.95  # share inside given to a silhouette cut by the image border (not completely inside)
 _INSIDE_SHARE = 0.97  # an ellipse with less of its area rasterised in the image sticks out of it
 
+
+def _restart_areas(h: "_HLT") -> None:
+    """The area history of an HLT that now follows one part of what it followed (Fig. 5.45):
+    only its current silhouette."""
+    h.areas = [float(h.mask.area)] if h.mask is not None else []
+    h.area_ellipses = [h.ellipse] if h.mask is not None else []
+
+
+def _cut_by_border(box: Box, width: int, height: int) -> bool:
+    """Whether a silhouette's bounding box touches the image border (the target is cut by
+    it: partly outside the image)."""
+    return box.x <= 0 or box.y <= 0 or box.x + box.w >= width or box.y + box.h >= height
+
 __all__ = ["Mode", "HLTSnapshot", "HLTEvent", "HighLevelResult", "HighLevelTracker"]
 
 
@@ -347,8 +360,7 @@ class HighLevelTracker:
             return False
         if h.abt_frames == 0 and t.age >= _PARTIAL_NEW_LLT:
             return False  # its own established LLT: the target's blob itself changed
-        b = t.blob.box
-        if b.x <= 1 or b.y <= 1 or b.x + b.w >= width - 1 or b.y + b.h >= height - 1:
+        if _cut_by_border(t.blob.box, width, height):
             return False
         return t.blob.area < 0.5 * float(np.median(h.areas))
 
@@ -367,7 +379,7 @@ class HighLevelTracker:
         h.last_mask = h.mask
         h.areas = (h.areas + [float(h.mask.area if h.mask is not None else t.ellipse.area)]
                    )[-_AREA_MEMORY:]
-        h.area_ellipses = (h.area_ellipses + [t.ellipse])[-_AREA_MEMORY:]
+        h.area_ellipses = (h.area_ellipses + [t.ellipse])[-_AREA_MEMORY:]  # same frames
         if h.is_group:
             h.mode = Mode.GROUP
             return
@@ -513,11 +525,13 @@ class HighLevelTracker:
             # in MBT now, or -- a target that never met anybody, so perhaps people who
             # entered together -- until a few frames ago: its blob may have split into parts
             # that were all outside its gate and are only now confirmed LLTs (``now`` = 0)
+            if h.is_group or h.pool is None or h.interaction.is_grouped \
+                    or h.interaction.is_grouping or not h.areas:
+                continue
             fresh = (not h.observed and not h.interacted and h.abt_frames <= cfg.split_abt_frames
                      and h.lost_frames <= cfg.split_abt_frames and h.last_mask is not None
                      and self._parts_under(h) >= 2)
-            if h.is_group or not (h.observed or fresh) or h.pool is None \
-                    or h.interaction.is_grouped or h.interaction.is_grouping or not h.areas:
+            if not (h.observed or fresh):
                 continue
             if not self._apart(t, h):
                 continue
@@ -537,8 +551,8 @@ class HighLevelTracker:
             # near the target now, or near where it was when it covered the most: its LLT may
             # already follow the other part (the first to split off a pair that entered
             # together, Fig. 5.45)
-            near = near or (k < len(h.area_ellipses) and float(safety_ellipse(
-                h.area_ellipses[k], cfg.appearance).normalised_radius2(x, y)) <= 1.0)
+            near = near or float(safety_ellipse(
+                h.area_ellipses[k], cfg.appearance).normalised_radius2(x, y)) <= 1.0
             if near and peak - now >= 0.5 * mask.area and mask.area >= cfg.split_min_area * peak:
                 return hid
         return None
@@ -624,10 +638,8 @@ class HighLevelTracker:
         border is cut by it, so not completely inside (§5.5.7.3)."""
         in_roi, in_border = region_fractions(mask, self._roi, self._roi_border)
         hh, ww = self._roi.shape
-        if mask.area:
-            bb = mask.bounding_box()
-            if bb.x <= 0 or bb.y <= 0 or bb.x + bb.w >= ww or bb.y + bb.h >= hh:
-                in_roi, in_border = min(in_roi, _CUT_SHARE), min(in_border, _CUT_SHARE)
+        if mask.area and _cut_by_border(mask.bounding_box(), ww, hh):
+            in_roi, in_border = min(in_roi, _CUT_SHARE), min(in_border, _CUT_SHARE)
         clipped = ellipse.to_mask(ww, hh).area
         total = max(float(ellipse.area), 1.0)
         share = min(clipped / total, 1.0) if clipped > 0 else 0.0
@@ -723,14 +735,12 @@ class HighLevelTracker:
                 self._llt_owner[lid] = parent.hlt_id
             for lid in split.llts:
                 self._llt_owner[lid] = split.hlt_id
-            split.areas = [float(split.mask.area)] if split.mask is not None else []
-            split.area_ellipses = [split.ellipse] if split.mask is not None else []
+            _restart_areas(split)
             split.pool = ModelPool(self.config.appearance)
             split.confident_updates = 0
             self._update_appearance(split, image, foreground, silhouette=self._silhouette_full(
                 split.mask, image.shape[1], image.shape[0]))
-        parent.areas = [float(parent.mask.area)] if parent.mask is not None else []
-        parent.area_ellipses = [parent.ellipse] if parent.mask is not None else []
+        _restart_areas(parent)
         parent.pool = ModelPool(self.config.appearance)
         parent.confident_updates = 0
         parent.occluded = False
