@@ -234,6 +234,21 @@ def _name(entry: Mapping, where: str) -> str:
     return name
 
 
+def _entries(data: Mapping, key: str, valid: set[str], p: Path):
+    """The ``[[key]]`` tables of a suite: ``(name, where, table)`` each, the table's keys
+    checked against ``valid``; at least one is required."""
+    raw = data.get(key, [])
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError(f"{p}: the suite needs at least one [[{key}]] entry.")
+    for i, e in enumerate(raw):
+        where = f"{p}: {key}[{i}]"
+        if not isinstance(e, dict):
+            raise ConfigError(f"{where}: expected a table.")
+        _keys(e, valid, where)
+        name = _name(e, where)
+        yield name, f"{p}: {key[:-1]} {name!r}", e
+
+
 def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[str] | None = None,
                root: str | os.PathLike[str] | None = None) -> Suite:
     """Read a suite file.
@@ -274,16 +289,8 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
     variables = {"SHARED_DATA": str(Path(shared_data)), "ROOT": str(base)}
 
     seqs: list[SuiteSequence] = []
-    raw = data.get("sequences", [])
-    if not isinstance(raw, list) or not raw:
-        raise ConfigError(f"{p}: the suite needs at least one [[sequences]] entry.")
-    for i, e in enumerate(raw):
-        where = f"{p}: sequences[{i}]"
-        if not isinstance(e, dict):
-            raise ConfigError(f"{where}: expected a table.")
-        _keys(e, {"name", "spec", "gt", "gt_format", "regions", "skip", "description"}, where)
-        name = _name(e, where)
-        where = f"{p}: sequence {name!r}"
+    for name, where, e in _entries(data, "sequences", {"name", "spec", "gt", "gt_format",
+                                                        "regions", "skip", "description"}, p):
         spec = _expand(_str(e, "spec", where, required=True), variables, where)
         if not spec.startswith("synth:"):
             spec = str(_path(spec, base, variables, where))
@@ -295,16 +302,7 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
             regions=_path(regions, base, variables, where) if regions else None,
             skip=_str(e, "skip", where) or "", description=_str(e, "description", where) or ""))
     trks: list[SuiteTracker] = []
-    raw = data.get("trackers", [])
-    if not isinstance(raw, list) or not raw:
-        raise ConfigError(f"{p}: the suite needs at least one [[trackers]] entry.")
-    for i, e in enumerate(raw):
-        where = f"{p}: trackers[{i}]"
-        if not isinstance(e, dict):
-            raise ConfigError(f"{where}: expected a table.")
-        _keys(e, {"name", "tracker", "label", "config"}, where)
-        name = _name(e, where)
-        where = f"{p}: tracker {name!r}"
+    for name, where, e in _entries(data, "trackers", {"name", "tracker", "label", "config"}, p):
         cfg = e.get("config", {})
         if not isinstance(cfg, dict):
             raise ConfigError(f"{where}: 'config' must be a table of configuration tables.")
