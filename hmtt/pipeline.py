@@ -236,6 +236,7 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     from hmtt.detection.classes import PixelClass
     from hmtt.detection.detector import Detector
     from hmtt.highlevel.tracker import HighLevelTracker
+    from hmtt.lowlevel.ghosts import GhostMonitor
     from hmtt.lowlevel.tracker import LowLevelTracker
 
     cfg = _load_pipeline_config(config)
@@ -246,6 +247,7 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     det.fit(sequence.iter_range(0, det.frames_needed))
     masks = regs.masks(sequence.width, sequence.height)
     llt = LowLevelTracker(cfg.lowlevel)
+    ghosts = GhostMonitor(cfg.lowlevel)
     hlt = HighLevelTracker(cfg.highlevel, roi=masks.roi, roi_border=masks.border)
     records: list[TargetRecord] = []
     llt_records: list[TargetRecord] = []
@@ -271,6 +273,7 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
             bg_model = det.model
             bg_image = np.clip(bg_model.mean + 0.5, 0, 255).astype(np.uint8)
         hr = hlt.update(frame.image, frame.number, lr, foreground=d.foreground, background=bg_image)
+        ghosts.step(det, frame.image, d, lr, llt)  # from the next frame on (§5.5 top-down)
         stage["detection"] += tb - ta
         stage["lowlevel"] += td - tc
         stage["highlevel"] += (tc - tb) + (clock() - td)

@@ -216,6 +216,7 @@ class _PixelModels:
     b: np.ndarray  # (N,) float32
     intensity_mean: np.ndarray  # (N,) float32 μ^I
     intensity_std: np.ndarray  # (N,) float32 σ^I
+    kept: np.ndarray  # (N,) float32 share of the window's samples the motion filter kept
 
 
 def _build_pixel_models(samples: np.ndarray, cfg: DetectionConfig) -> _PixelModels:
@@ -255,7 +256,8 @@ def _build_block(samples: np.ndarray, cfg: DetectionConfig) -> _PixelModels:
     imean = (inten * wi).sum(axis=0) / ci
     istd = np.sqrt((((inten - imean[None]) ** 2) * wi).sum(axis=0) / ci).astype(np.float32)
     kind = np.where(bcm, ModelKind.BCM, np.where(bim, ModelKind.BIM, ModelKind.NONE)).astype(np.uint8)
-    return _PixelModels(kind, mean.astype(np.float32), std, a, b, imean.astype(np.float32), istd)
+    return _PixelModels(kind, mean.astype(np.float32), std, a, b, imean.astype(np.float32), istd,
+                        (n_keep / t).astype(np.float32))
 
 
 class BackgroundModel:
@@ -268,11 +270,16 @@ class BackgroundModel:
     a, b : (H, W) float32 ndarray, RMS brightness / chromaticity distortion of the BCM
     intensity_mean, intensity_std : (H, W) float32 ndarray, μ^I and σ^I of the BIM
     thresholds : Thresholds or None (None until :func:`estimate_thresholds` ran)
+    kept : (H, W) float32 ndarray, share of the training window's samples the motion filter
+        kept (eq. 5.2); 1 where the model was since re-estimated from background samples.
+        Well below the noise level (≈ 0.95) where something moved over the pixel during
+        training: a ghost can only appear there (:class:`hmtt.lowlevel.ghosts.GhostMonitor`).
     """
 
     def __init__(self, kind: np.ndarray, mean: np.ndarray, std: np.ndarray, a: np.ndarray,
                  b: np.ndarray, intensity_mean: np.ndarray, intensity_std: np.ndarray,
-                 cfg: DetectionConfig, thresholds: Thresholds | None = None) -> None:
+                 cfg: DetectionConfig, thresholds: Thresholds | None = None,
+                 kept: np.ndarray | None = None) -> None:
         h, w = kind.shape
         self.height, self.width = int(h), int(w)
         self.cfg = cfg
@@ -284,6 +291,8 @@ class BackgroundModel:
         self.intensity_mean = np.ascontiguousarray(intensity_mean, np.float32)
         self.intensity_std = np.ascontiguousarray(intensity_std, np.float32)
         self.thresholds = thresholds
+        self.kept = (np.ones(self.kind.shape, np.float32) if kept is None
+                     else np.ascontiguousarray(kept, np.float32))
         self._precompute()
 
     @property
@@ -292,7 +301,8 @@ class BackgroundModel:
 
     def with_thresholds(self, thresholds: Thresholds) -> "BackgroundModel":
         return BackgroundModel(self.kind, self.mean, self.std, self.a, self.b,
-                               self.intensity_mean, self.intensity_std, self.cfg, thresholds)
+                               self.intensity_mean, self.intensity_std, self.cfg, thresholds,
+                               self.kept)
 
     def _precompute(self) -> None:
         """Per-pixel constants so that segmentation needs only a few multiply-adds per pixel."""
@@ -389,7 +399,8 @@ def train_background(frames: Iterable[np.ndarray], cfg: DetectionConfig = Detect
     pm = _build_pixel_models(stack.reshape(cfg.training_frames, h * w, 3), cfg)
     return BackgroundModel(pm.kind.reshape(h, w), pm.mean.reshape(h, w, 3),
                            pm.std.reshape(h, w, 3), pm.a.reshape(h, w), pm.b.reshape(h, w),
-                           pm.intensity_mean.reshape(h, w), pm.intensity_std.reshape(h, w), cfg)
+                           pm.intensity_mean.reshape(h, w), pm.intensity_std.reshape(h, w), cfg,
+                           kept=pm.kept.reshape(h, w))
 
 
 def estimate_thresholds(model: BackgroundModel, frames: Iterable[np.ndarray],
@@ -619,6 +630,8 @@ class BackgroundUpdater:
             imean[iupd] = (cmean[0] + cmean[1] + cmean[2]) / 3.0
             ivar = (var[0] + var[1] + var[2] + 2.0 * (cross[0] + cross[1] + cross[2])) / 9.0
             istd[iupd] = np.sqrt(np.maximum(ivar, 0.0))
+        kept = m.kept.copy()
+        kept[upd_bg | upd_sh | iupd] = 1.0  # re-estimated from background samples
         kind = m.kind.copy()
         if self._none_idx.size and len(self._none_samples) >= 3:
             # Algorithm 4 note: a new background-modelling process in the next window.
@@ -632,4 +645,5 @@ class BackgroundUpdater:
             b.reshape(-1)[idx] = pm.b
             imean.reshape(-1)[idx] = pm.intensity_mean
             istd.reshape(-1)[idx] = pm.intensity_std
-        return BackgroundModel(kind, mean, std, a, b, imean, istd, cfg, m.thresholds)
+            kept.reshape(-1)[idx] = pm.kept
+        return BackgroundModel(kind, mean, std, a, b, imean, istd, cfg, m.thresholds, kept)

@@ -29,6 +29,7 @@ from hmtt.detection.regions import RegionMasks, SceneRegions
 from hmtt.detection.segmentation import Workspace, _segment
 from hmtt.errors import SequenceError
 from hmtt.frame import Frame
+from hmtt.geometry import Mask
 
 __all__ = ["Detector", "DetectionResult"]
 
@@ -98,6 +99,7 @@ class Detector:
         self._prev_intensity: np.ndarray | None = None
         self._workspace: Workspace | None = None
         self._count = 0
+        self._blob_mask: np.ndarray | None = None  # the last frame's cleaned foreground
 
     @property
     def frames_needed(self) -> int:
@@ -143,6 +145,88 @@ class Detector:
         if self.config.update_window > 0:
             self._updater = BackgroundUpdater(model)
 
+    def ring_contrast(self, mask: Mask, image: np.ndarray) -> float:
+        """How much more a blob stands out from its surroundings in the frame than in the
+        background model, as a share in [0, 1].
+
+        ``d_f / (d_f + d_m)``, with ``d_f`` the Bhattacharyya distance between the colour
+        histograms (8 levels per channel) of the blob's pixels and of a ring around it
+        (width a quarter of the blob's smaller side, foreground pixels left out) in the
+        frame, and ``d_m`` the same in the model's mean image. A person differs from the
+        background around it in the frame, not in the model: a share near 1. A *ghost* —
+        a region the model learnt with an object on it that has since left — looks like
+        its surroundings in the frame and differs from them in the model: a share near 0
+        (the "contrast of newly created objects" the thesis proposes for ghost detection,
+        §7.2). 0.5 when neither differs or there is no ring.
+        """
+        if self.model is None:
+            raise SequenceError("ring_contrast needs a trained background model")
+        h, w = self.model.shape
+        m = mask.cropped()
+        bh, bw = m.bits.shape
+        r = max(3, int(0.25 * min(bh, bw)))
+        x0, y0 = max(m.x0 - r, 0), max(m.y0 - r, 0)
+        x1, y1 = min(m.x0 + bw + r, w), min(m.y0 + bh + r, h)
+        if not m.bits.any() or x1 <= x0 or y1 <= y0:
+            return 0.5
+        crop = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        crop[m.y0 - y0:m.y0 - y0 + bh, m.x0 - x0:m.x0 - x0 + bw] = m.bits
+        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        ring = cv2.dilate(crop, disk).astype(bool)
+        if self._blob_mask is not None:
+            ring &= ~self._blob_mask[y0:y1, x0:x1]
+        inside = crop.astype(bool)
+        if not ring.any():
+            return 0.5
+        img = _image(image)[y0:y1, x0:x1]
+        bg = np.clip(self.model.mean[y0:y1, x0:x1] + 0.5, 0, 255).astype(np.uint8)
+        d = [_bhattacharyya(_colour_hist(x, inside), _colour_hist(x, ring)) for x in (img, bg)]
+        total = d[0] + d[1]
+        return 0.5 if total <= 1e-9 else d[0] / total
+
+    def absorb(self, mask: Mask, image: np.ndarray, foreground: np.ndarray | None = None) -> int:
+        """Hand a region back to the background now (the top-down "incorporation of
+        motionless objects into the background", §5.5): every pixel of ``mask``, and the
+        ``foreground`` pixels within 2 px of it, takes the frame's colour as its mean; its
+        spread (σ, a, b; σ^I for BIM pixels) becomes the model's median over the image,
+        until the updating window re-estimates it from its own samples (§5.3.4).
+        Unmodelled pixels are left to their own re-modelling. Returns the pixels changed.
+        """
+        if self.model is None:
+            raise SequenceError("absorb needs a trained background model")
+        model = self.model
+        h, w = model.shape
+        sel = mask.to_full(w, h).astype(np.uint8)
+        if foreground is not None:
+            grown = cv2.dilate(sel, np.ones((5, 5), np.uint8)).astype(bool) & foreground
+            sel = (sel.astype(bool) | grown)
+        sel = sel.astype(bool)
+        img = check_image(_image(image), model.shape, what="absorbed frame").astype(np.float32)
+        bcm = sel & model.bcm_mask
+        bim = sel & model.bim_mask
+        mean, std, a, b = model.mean.copy(), model.std.copy(), model.a.copy(), model.b.copy()
+        imean, istd = model.intensity_mean.copy(), model.intensity_std.copy()
+        if bcm.any():
+            ref = model.bcm_mask & ~sel
+            ref = ref if ref.any() else model.bcm_mask
+            mean[bcm] = img[bcm]
+            std[bcm] = np.median(model.std[ref], axis=0)
+            a[bcm] = np.median(model.a[ref])
+            b[bcm] = np.median(model.b[ref])
+        if bim.any():
+            ref = model.bim_mask & ~sel
+            ref = ref if ref.any() else model.bim_mask
+            imean[bim] = img[bim].mean(axis=1)
+            istd[bim] = np.median(model.intensity_std[ref])
+        kept = model.kept.copy()
+        kept[bcm | bim] = 1.0
+        new = BackgroundModel(model.kind, mean, std, a, b, imean, istd, model.cfg,
+                              model.thresholds, kept)
+        self.model = new
+        if self._updater is not None:
+            self._updater.model = new
+        return int(bcm.sum() + bim.sum())
+
     def update(self, frame: Frame | np.ndarray) -> DetectionResult:
         """Process the next frame (call once per frame, in order)."""
         img = _image(frame)
@@ -179,6 +263,20 @@ class Detector:
         cleaned = clean_mask(fg, majority_size=cfg.majority_size, closing_size=cfg.closing_size,
                              opening_size=cfg.opening_size, ignore=ignore)
         cleaned.setflags(write=False)
+        self._blob_mask = cleaned
         blobs = tuple(extract_blobs(cleaned, cfg.min_blob_area))
         obs = tuple(b for b in blobs if masks.accepts(b))
         return DetectionResult(idx, True, seg.class_map, fg, cleaned, blobs, obs, updated)
+
+
+
+def _colour_hist(img: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """Normalised 512-bin colour histogram (8 levels per channel) of the pixels ``sel``."""
+    q = (img[sel] >> 5).astype(np.int32)
+    h = np.bincount(q[:, 0] * 64 + q[:, 1] * 8 + q[:, 2], minlength=512).astype(np.float64)
+    return h / max(h.sum(), 1.0)
+
+
+def _bhattacharyya(p: np.ndarray, q: np.ndarray) -> float:
+    """Bhattacharyya distance sqrt(1 − Σ sqrt(p q)) of two normalised histograms."""
+    return float(np.sqrt(max(0.0, 1.0 - float(np.sqrt(p * q).sum()))))

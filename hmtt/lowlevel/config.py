@@ -36,6 +36,10 @@ class LowLevelConfig:
     split_coast_frames: int = 2  # a confirmed LLT whose blob shrank to fragments inside its predicted box coasts this many frames (the fragments start no LLT), then keeps the largest fragment (re-initialised; §5.4.4 extension; 0 = thesis behaviour: the fragments start new LLTs)
     keep_grown_blob: bool = True  # a confirmed LLT with no gated observation keeps a blob that grew back around its prediction (its target regaining the rest of its blob; §5.4.4 extension; False: a new LLT as in Fig. 5.23)
     split_max_fraction: float = 0.8  # such a fragment's ellipse area h·w is at most this share of the predicted one (a part of the target: not a jitter outside the gate, not the blob growing; default)
+    ghost_frames: int = 8  # a confirmed LLT motionless and low-contrast this many frames in a row is a ghost, handed back to the background (§5.5 "incorporation of motionless objects into the background", §7.2 "speed and contrast of newly created objects"; extension; 0 disables)
+    ghost_speed: float = 1.0  # motionless: Kalman speed sqrt(ẋ² + ẏ²) below this, pixels/frame (default)
+    ghost_contrast: float = 0.4  # low contrast: Detector.ring_contrast of the blob below this (synthetic people 0.5-0.85, ghosts 0.32-0.39; default)
+    ghost_kept: float = 0.92  # learnt over motion: mean share of training samples the motion filter kept under the blob below this (noise alone keeps ≈ 0.95; ghosts of people swaying in training 0.85-0.88; default)
 
     def __post_init__(self) -> None:
         for name in ("dt", "accel_position_std", "accel_size_std", "angle_std",
@@ -61,6 +65,14 @@ class LowLevelConfig:
             raise ValueError(f"split_coast_frames must be >= 0. Got {self.split_coast_frames}.")
         if not 0.0 < self.split_max_fraction <= 1.0:
             raise ValueError(f"split_max_fraction must be in (0, 1]. Got {self.split_max_fraction}.")
+        if self.ghost_frames < 0:
+            raise ValueError(f"ghost_frames must be >= 0. Got {self.ghost_frames}.")
+        if not self.ghost_speed > 0:
+            raise ValueError(f"ghost_speed must be > 0. Got {self.ghost_speed}.")
+        if not 0.0 < self.ghost_kept <= 1.0:
+            raise ValueError(f"ghost_kept must be in (0, 1]. Got {self.ghost_kept}.")
+        if not 0.0 < self.ghost_contrast < 1.0:
+            raise ValueError(f"ghost_contrast must be in (0, 1). Got {self.ghost_contrast}.")
         if self.confirm_margin < 0:
             raise ValueError(f"confirm_margin must be >= 0. Got {self.confirm_margin}.")
         if not self.remove_factor > 1.0 + self.confirm_margin:

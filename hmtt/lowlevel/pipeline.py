@@ -16,6 +16,7 @@ from hmtt.detection.regions import SceneRegions
 from hmtt.errors import SequenceError
 from hmtt.frame import Frame
 from hmtt.lowlevel.config import LowLevelConfig
+from hmtt.lowlevel.ghosts import GhostMonitor
 from hmtt.lowlevel.tracker import LowLevelResult, LowLevelTracker
 
 __all__ = ["MotionTrackingConfig", "MotionStep", "track_sequence"]
@@ -59,6 +60,9 @@ def track_sequence(sequence: Sequence, config: MotionTrackingConfig | None = Non
             "[detection] table of the config")
     det.fit(sequence.iter_range(0, need))
     llt = LowLevelTracker(cfg.lowlevel)
+    ghosts = GhostMonitor(cfg.lowlevel)
     for frame in sequence:
         d = det.update(frame)
-        yield MotionStep(frame, d, llt.update(d.observations, frame=frame.number))
+        tracks = llt.update(d.observations, frame=frame.number)
+        ghosts.step(det, frame.image, d, tracks, llt)
+        yield MotionStep(frame, d, tracks)

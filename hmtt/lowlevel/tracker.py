@@ -264,6 +264,12 @@ class LowLevelTracker:
             self._noise_cache[key] = hit
         return hit
 
+    def drop(self, track_ids: Iterable[int]) -> None:
+        """Remove these LLTs from the bank now (a top-down decision, e.g. a ghost handed
+        back to the background); unknown ids are ignored."""
+        ids = set(track_ids)
+        self._tracks = [t for t in self._tracks if t.track_id not in ids]
+
     def update(self, observations: Any = (), frame: int | None = None, *,
                not_validated: Mapping[int, Iterable[int]] | None = None) -> LowLevelResult:
         """Process one frame's observations.

@@ -1,6 +1,6 @@
 """Quality bands on the synthetic `conditions` scene (exact truth): foreground F1 against
 the visible masks, shadow/highlight pixels classed as such, no identity switch of
-confirmed LLTs on isolated targets; a switch band on `pf-crossing`. The figures measured when the bands were set are in
+confirmed LLTs on isolated targets, on `conditions` and `pf-crossing`. The figures measured when the bands were set are in
 docs/detection.md (bench/bench_llt_quality.py prints them)."""
 
 from __future__ import annotations
@@ -100,11 +100,12 @@ def test_no_identity_switch_on_isolated_targets(conditions_run):
     assert isolated > 400 and switches == 0
 
 
-def test_switch_band_on_the_noisy_crossing_scene():
-    # pf-crossing (Chapter 4 scene, strong sensor noise, camouflage strips): measured 1
-    # switch in 536 isolated frames (4 before fragments merging / split rules, 2 before
-    # the split rule covered once-confirmed tentative LLTs): target 1's blob merges with
-    # the ghost it left in the background model (it stood there during training) and the
-    # merged blob starts a new LLT, as the thesis's track management does for any merge
+def test_no_identity_switch_on_the_noisy_crossing_scene():
+    # pf-crossing (Chapter 4 scene, strong sensor noise, camouflage strips): measured 0
+    # switches in 536 isolated frames (4 before fragments merging / split rules, 2 before
+    # the split rule covered once-confirmed tentative LLTs, 1 before ghosts were handed
+    # back): target 1 sways during training, so the model learns it; the ghost it leaves
+    # is handed back at frame 67 (GhostMonitor), before the target sways back over it at
+    # frame 72 (the merged blob used to start a new LLT)
     _, switches, isolated = _run("pf-crossing")
-    assert isolated > 500 and switches <= 1
+    assert isolated > 500 and switches == 0
