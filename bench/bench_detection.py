@@ -12,7 +12,8 @@ EnterExitCrossingPaths1front frames at 384×288 and upscaled to 768×576, side b
   ``cv2.connectedComponentsWithStats`` of its foreground;
 * segmentation: our class map + fused foreground (eq. 5.13) alone;
 * detection: segmentation + background updating + blobs + regions (Detector.update);
-* detection + LLT: the above and the Kalman bank (LowLevelTracker.update).
+* detection + LLT: the above and the Kalman bank (LowLevelTracker.update) with the ghost
+  monitor (GhostMonitor.step).
 
 The three-way comparison (decode only, MOG2 + CC, ours = detection + LLT) is printed as
 time-per-frame ratios, with the issue's targets (≥ 200 fps at 384×288, ≥ 50 at 768×576).
@@ -44,6 +45,7 @@ import numpy as np  # noqa: E402
 from hmtt.detection.config import DetectionConfig  # noqa: E402
 from hmtt.detection.detector import Detector  # noqa: E402
 from hmtt.detection.segmentation import _segment  # noqa: E402
+from hmtt.lowlevel.ghosts import GhostMonitor  # noqa: E402
 from hmtt.lowlevel.tracker import LowLevelTracker  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -117,10 +119,11 @@ def bench(size: tuple[int, int], n: int, repeat: int) -> dict:
             d = Detector(cfg)
             d._set_model(model)  # same trained model, fresh updater state
             llt = LowLevelTracker()
+            ghosts = GhostMonitor()
             for f in frames:
                 r = d.update(f)
                 if with_llt:
-                    llt.update(r.observations)
+                    ghosts.step(d, f, r, llt.update(r.observations), llt)
         return run
 
     times = {"decode": _best(decode, repeat), "mog2_cc": _best(mog2, repeat),
