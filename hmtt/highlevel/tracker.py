@@ -486,6 +486,8 @@ class HighLevelTracker:
         # MBT that is not interacting reveals a group (Fig. 5.45)
         parent = self._split_parent(t, mask)
         host = self._host(t) if parent is None else None
+        if host is None and parent is None:
+            host = self._covered_target(under)
         if host is not None:
             self._attach(self._hlts[host], t, image, foreground)
             return
@@ -622,6 +624,25 @@ class HighLevelTracker:
                     and g.box.y <= y <= g.box.y + g.box.h):
                 return None  # inside another group's area: ambiguous
         return inside[0]
+
+    def _covered_target(self, under: list[int]) -> int | None:
+        """The one single target under the new LLT's blob (its predicted ellipse covered for
+        the support share) when it has no observation and no group it is not a member of
+        holds its centre: the LLT is a fuller view of the target that HLT was following on
+        a fragment or by ABT (camouflage cuts a person into parts), so it continues that
+        HLT even when its centre is off the HLT's small ellipse and gate (an extension of
+        multiple LLT correspondence, §5.5.9.2)."""
+        if len(under) != 1:
+            return None
+        h = self._hlts[under[0]]
+        if h.is_group or h.observed:
+            return None
+        x, y = h.ellipse.cx, h.ellipse.cy
+        for g in self._hlts.values():
+            if (g.is_group and h.hlt_id not in g.members and g.box.x <= x <= g.box.x + g.box.w
+                    and g.box.y <= y <= g.box.y + g.box.h):
+                return None
+        return h.hlt_id
 
     def _apart(self, t, h: _HLT) -> bool:
         """Whether the new LLT's blob and the host's current observation are separate blobs

@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 from hmtt.detection.blobs import blob_from_mask
-from hmtt.geometry import Ellipse, Mask
+from hmtt.geometry import Box, Ellipse, Mask
 from hmtt.highlevel.appearance import ModelPool
 from hmtt.highlevel.config import HighLevelConfig
+from hmtt.highlevel.scene import SceneStatus
 from hmtt.highlevel.tracker import HighLevelTracker, _HLT
 
 W, H = 120, 100
@@ -151,3 +152,46 @@ def test_a_young_llt_on_a_part_of_the_target_is_a_partial_observation():
     assert not t._partial(h, at_border, W, H)
     h.areas = [1000.0, 1000.0]  # too little history to judge
     assert not t._partial(h, young, W, H)
+
+
+def _confirmed_llt_on(blob):
+    from hmtt.lowlevel.tracker import LowLevelTracker
+
+    bank = LowLevelTracker()
+    for k in range(20):
+        res = bank.update([blob], frame=k)
+    (llt,) = res.tracks
+    assert llt.confirmed
+    return llt
+
+
+def test_a_fuller_view_of_a_fragment_tracked_target_continues_its_hlt():
+    # an HLT that followed an 8x16 fragment of a person (camouflage) and has no observation
+    # now; a confirmed LLT appears on the whole 16x44 person, its centre 12 px below the
+    # fragment's: outside the small ellipse (r² = (12/8)² > 1) and the LLT's position gate,
+    # so neither recovery (no appearance model yet) nor the host test takes it; the
+    # fragment's ellipse is covered by the blob, the only target under it: same HLT
+    image = np.zeros((H, W, 3), np.uint8)
+    blob = _rect_blob(52, 30, 16, 44)  # centre (59.5, 51.5)
+    llt = _confirmed_llt_on(blob)
+    frag = Ellipse(59.5, 39.5, 16, 8, np.pi / 2)
+    t = _tracker_with(frag)
+    t._frame, t._next_id = 20, 2
+    t._roi = t._roi_border = np.ones((H, W), bool)
+    h = t._hlts[1]
+    h.tracked, h.observed, h.scene = True, False, SceneStatus.INSIDE
+    assert t._host(llt) is None and t._recover(llt, image, blob.mask) is None
+    events = []
+    t._new_confirmed_llt(llt, image, None, events)
+    assert sorted(t._hlts) == [1] and t._llt_owner[llt.track_id] == 1
+    assert llt.track_id in h.llts
+    # not when that target is observed this frame, or when another group holds its centre
+    h.observed = True
+    assert t._covered_target([1]) is None
+    h.observed = False
+    assert t._covered_target([1]) == 1 and t._covered_target([1, 2]) is None
+    g = _HLT(7, True, Ellipse(60.0, 45.0, 40, 30, 0.0), Box(40, 25, 40, 40), 0)
+    t._hlts[7] = g
+    assert t._covered_target([1]) is None
+    g.members = {1}
+    assert t._covered_target([1]) == 1
