@@ -3,7 +3,9 @@ the detection level + LLT bank ("motion-only") against the full tracker (+ HLT),
 synthetic scenes with grouping and ABT periods, at 384x288 and 768x576.
 
 Training the background model and rendering the synthetic frames are excluded (frames are
-rendered into memory first). Run on an idle core for meaningful figures:
+rendered into memory first). One thread (OpenCV and BLAS limited to one), the CPU time of
+the process per stage, the fastest of ``--repeat`` runs (``--wall`` for wall-clock time):
+on a shared machine CPU time is what one core gives; wall time adds other jobs' load.
 
     /work/venv/bin/python bench/bench_tracker.py                 # groups + pf-crossing, 384x288
     /work/venv/bin/python bench/bench_tracker.py --size 768x576 --frames 150
@@ -18,12 +20,17 @@ frames tracked by ABT per target, mean/std as Table 6.4; event offsets per kind)
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-import time
+import os
 
-from hmtt.datasets.sequence import Sequence
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")  # one core: no BLAS threads
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+from hmtt.datasets.sequence import Sequence  # noqa: E402
 
 
 class _Frames(Sequence):
@@ -123,12 +130,19 @@ def main(argv=None) -> int:
     p.add_argument("--json", action="store_true")
     p.add_argument("--quality", action="store_true", help="tracking figures instead of speed")
     p.add_argument("--seeds", default="0,1,2", help="seeds of --quality")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="speed: runs per scenario, the fastest counts (default 3)")
+    p.add_argument("--wall", action="store_true",
+                   help="speed: wall-clock time instead of the process's CPU time")
     a = p.parse_args(argv)
     if a.quality:
         return quality(a.scenarios.split(","), [int(v) for v in a.seeds.split(",")], a.json)
     from hmtt.datasets import synth
+    import cv2
+
     from hmtt.pipeline import run_hmtt
 
+    cv2.setNumThreads(1)  # one core
     w, h = (int(v) for v in a.size.split("x"))
     rows = []
     for name in a.scenarios.split(","):
@@ -136,7 +150,9 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         seq = _Frames(scene, a.frames)
         render = time.perf_counter() - t
-        out = run_hmtt(seq, quiet=True)
+        clock = time.perf_counter if a.wall else time.process_time
+        runs = [run_hmtt(seq, quiet=True, clock=clock) for _ in range(max(a.repeat, 1))]
+        out = min(runs, key=lambda o: sum(o.summary["stage_seconds"].values()))
         s = out.summary
         st = s["stage_seconds"]
         rows.append({"scenario": name, "size": a.size, "frames": s["frames"],

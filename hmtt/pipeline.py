@@ -230,8 +230,12 @@ def _regroup(records: list[TargetRecord], single: int, gid: int, first: int, now
 
 
 def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, quiet: bool = False,
-             keep_layers: bool = False) -> TrackingOutput:
-    """Run the hierarchical tracker (Chapter 5) over a sequence."""
+             keep_layers: bool = False, clock: Any = time.perf_counter) -> TrackingOutput:
+    """Run the hierarchical tracker (Chapter 5) over a sequence.
+
+    ``clock`` times the per-frame stages of ``summary["stage_seconds"]`` (wall time by
+    default; ``time.process_time`` gives the CPU time a benchmark on a shared machine
+    wants)."""
     from hmtt._progress import progress
     from hmtt.detection.classes import PixelClass
     from hmtt.detection.detector import Detector
@@ -243,7 +247,7 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     regs = resolve_regions(sequence, regions)
     det = Detector(cfg.detection, regs)
     _check_length(sequence, det.frames_needed, cfg.detection)
-    t0 = time.perf_counter()
+    t0 = clock()
     det.fit(sequence.iter_range(0, det.frames_needed))
     masks = regs.masks(sequence.width, sequence.height)
     llt = LowLevelTracker(cfg.lowlevel)
@@ -256,7 +260,6 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     class_maps: dict[int, np.ndarray] = {}
     bg_model, bg_image = None, None
     n = 0
-    clock = time.perf_counter
     stage = {"detection": 0.0, "lowlevel": 0.0, "highlevel": 0.0}  # per-frame work, seconds
     t_train = clock() - t0
     for frame in progress(sequence, total=len(sequence), desc=f"hmtt {sequence.name}", quiet=quiet):

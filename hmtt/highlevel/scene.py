@@ -68,11 +68,18 @@ def region_fractions(target: Mask, roi: np.ndarray, roi_with_border: np.ndarray)
 
     Pixels of the target outside the image count as outside both regions.
     """
-    if target.area == 0:
+    area = target.area
+    if area == 0:
         return 0.0, 0.0
     h, w = roi.shape
-    full = target.to_full(w, h)
-    return float((full & roi).sum()) / target.area, float((full & roi_with_border).sum()) / target.area
+    bh, bw = target.bits.shape
+    xa, ya = max(target.x0, 0), max(target.y0, 0)
+    xb, yb = min(target.x0 + bw, w), min(target.y0 + bh, h)
+    if xb <= xa or yb <= ya:
+        return 0.0, 0.0  # wholly outside the image
+    bits = target.bits[ya - target.y0:yb - target.y0, xa - target.x0:xb - target.x0]
+    return (float((bits & roi[ya:yb, xa:xb]).sum()) / area,
+            float((bits & roi_with_border[ya:yb, xa:xb]).sum()) / area)
 
 
 def next_scene_status(previous: SceneStatus | None, in_roi: float, in_roi_border: float, *,

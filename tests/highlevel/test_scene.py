@@ -17,6 +17,9 @@ def test_region_fractions():
     target = Mask(8, 0, np.ones((2, 6), bool))  # columns 8..13: 2 in ROI, 4 in ROI+border
     assert region_fractions(target, roi, border) == (2 / 6, 4 / 6)
     assert region_fractions(Mask(18, 0, np.ones((1, 4), bool)), roi, border) == (0.0, 0.0)
+    # a target sticking out above and left of the image: 2x2 of its 3x4 pixels are inside
+    assert region_fractions(Mask(-2, -1, np.ones((3, 4), bool)), roi, border) == (4 / 12, 4 / 12)
+    assert region_fractions(Mask(25, 3, np.ones((2, 2), bool)), roi, border) == (0.0, 0.0)
 
 
 def test_scene_status_lifecycle():
