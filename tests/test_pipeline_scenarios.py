@@ -74,6 +74,19 @@ def test_groups_people_who_entered_together_are_revealed_as_a_group_when_they_sp
     gid = regrouped[0].target_id
     group_events = [e for e in out.result.events if e.kind == EventKind.GROUP and e.group == gid]
     assert group_events and group_events[0].frame == first
+    # the event stream agrees: the pair grouping and grouped from the group's first frame
+    # (ground truth: grouping 20, grouped 24), then splitting from each other once revealed
+    # (ground truth 173), not "grouping" again
+    pair = tuple(sorted((ids3[0], ids4[0])))
+    evs = out.result.events
+    grouping = [e for e in evs if e.kind == EventKind.GROUPING and e.targets == pair]
+    assert [e.frame for e in grouping] == [first]
+    grouped = [e for e in evs if e.kind == EventKind.GROUPED and e.group == gid]
+    assert sorted(e.targets[0] for e in grouped) == list(pair)
+    assert {e.frame for e in grouped} == {first}
+    splitting = [e for e in evs if e.kind == EventKind.SPLITTING and e.group == gid]
+    assert sorted(e.targets[0] for e in splitting) == list(pair)
+    assert all(abs(e.frame - 173) <= 12 for e in splitting), splitting
     # the leaving person is not swallowed as a fragment of the other: it is tracked
     assert per[3]["matched_frames"] >= 5
 

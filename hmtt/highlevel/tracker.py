@@ -742,9 +742,22 @@ class HighLevelTracker:
         self._hlts[g.hlt_id] = g
         if not parent.interacted and parent.created < self._frame:
             # it never met anybody: it followed the pair since it appeared, so its past
-            # records were the group's (they entered together)
+            # records were the group's (they entered together), and both were grouped in
+            # it from then on
             g.created = parent.created
             self._regrouped.append((parent_id, g.hlt_id, parent.created))
+            pair = (min(parent_id, split.hlt_id), max(parent_id, split.hlt_id))
+            events.append(HLTEvent(EventKind.GROUPING, g.created, pair))
+            for a, b in ((parent_id, split.hlt_id), (split.hlt_id, parent_id)):
+                events.append(HLTEvent(EventKind.GROUPED, g.created, (a,), (b,), g.hlt_id))
+        # both members are grouped in the revealed group now: the state machine takes them
+        # through *splitting* (the group has no observation of its own) to single, as any
+        # group that splits (Fig. 5.43), rather than into *grouping*
+        for a, b in ((parent_id, split.hlt_id), (split.hlt_id, parent_id)):
+            self._interactions[a] = InteractionState(group=g.hlt_id, grouped_with=frozenset({b}))
+        # the pair has been interacting since before this frame: no new grouping stretch
+        self._grouping_pairs.add((min(parent_id, split.hlt_id), max(parent_id, split.hlt_id)))
+        parent.interacted = split.interacted = True
         if split.mask is not None and parent.mask is not None and split.mask.area > parent.mask.area:
             # the larger part keeps the parent's identity: it dominated the region the parent
             # tracked; the LLTs, regions and motion are exchanged, and the new target relearns
@@ -891,9 +904,12 @@ class HighLevelTracker:
         for kind, tid, partners, gid in ev:
             if kind != "grouping":
                 events.append(HLTEvent(EventKind(kind), self._frame, (tid,), partners, gid))
-        # grouping is an event of a pair: one per stretch in which i and j collide outside a
-        # common group (the Table 6.5 form)
-        pairs = {(min(i, j), max(i, j)) for i, st in states.items() for j in st.grouping}
+        # grouping is an event of a pair: one per stretch in which i and j interact —
+        # grouping, grouped together or splitting from each other (the Table 6.5 form); a
+        # pair that becomes grouped at once (a target joining a group takes every member as
+        # a partner in the same frame) starts its stretch then
+        pairs = {(min(i, j), max(i, j)) for i, st in states.items()
+                 for j in st.grouping | st.grouped_with | st.splitting}
         for pair in sorted(pairs - self._grouping_pairs):
             events.append(HLTEvent(EventKind.GROUPING, self._frame, pair))
         self._grouping_pairs = pairs

@@ -154,6 +154,36 @@ def test_a_young_llt_on_a_part_of_the_target_is_a_partial_observation():
     assert not t._partial(h, young, W, H)
 
 
+def test_a_target_joining_a_group_starts_a_grouping_stretch_with_each_member():
+    # 1 and 2 are grouped in observed group 9, which has just taken 3 in (its new LLT
+    # covers the three, §5.5.2 (b)); 3 collides with both over the group's area: all three
+    # are grouped at once, nobody is ever *grouping*, and each new pair (1, 3), (2, 3)
+    # starts its interaction stretch there; (1, 2) already interacts: no event
+    from hmtt.annotations import EventKind
+    from hmtt.highlevel.interactions import InteractionState
+
+    a = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
+    b = Ellipse(55.0, 50.0, 60, 20, np.pi / 2)
+    c = Ellipse(70.0, 50.0, 60, 20, np.pi / 2)
+    t = _tracker_with(a, b, c)
+    t._roi = np.ones((H, W), bool)
+    g = _HLT(9, True, a, Box(20, 10, 80, 80), 0)
+    g.members, g.observed = {1, 2, 3}, True
+    t._hlts[9] = g
+    t._interactions = {1: InteractionState(group=9, grouped_with=frozenset({2})),
+                       2: InteractionState(group=9, grouped_with=frozenset({1}))}
+    t._grouping_pairs = {(1, 2)}
+    t._frame = 30
+    ev = []
+    t._event_management(np.zeros((H, W, 3), np.uint8), ev)
+    assert sorted(e.targets for e in ev if e.kind == EventKind.GROUPING) == [(1, 3), (2, 3)]
+    assert [(e.targets, e.partners) for e in ev if e.kind == EventKind.GROUPED] == [((3,), (1, 2))]
+    ev = []
+    t._frame = 31
+    t._event_management(np.zeros((H, W, 3), np.uint8), ev)
+    assert [e for e in ev if e.kind == EventKind.GROUPING] == []  # one event per stretch
+
+
 def _confirmed_llt_on(blob):
     from hmtt.lowlevel.tracker import LowLevelTracker
 
