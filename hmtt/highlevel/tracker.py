@@ -690,10 +690,6 @@ class HighLevelTracker:
         nearest in mean appearance distance wins (§5.5.8)."""
         cfg = self.config
         hh, ww = image.shape[:2]
-        S = t.covariance[np.ix_([4, 6, 8], [4, 6, 8])] + np.diag([16.0, 16.0, 0.04])
-        from scipy.stats import chi2
-
-        gate3 = chi2.ppf(cfg.association.shape_confidence, 3)
         sil = mask.to_full(ww, hh)
         best: tuple[float, int] | None = None
         for hid, h in sorted(self._hlts.items()):
@@ -703,8 +699,7 @@ class HighLevelTracker:
             dist = math.hypot(h.ellipse.cx - t.ellipse.cx, h.ellipse.cy - t.ellipse.cy)
             if h.tracked and dist > reach:
                 continue
-            if shape_distance2((h.ellipse.major, h.ellipse.minor, h.ellipse.angle),
-                               (t.ellipse.major, t.ellipse.minor, t.ellipse.angle), S) >= gate3:
+            if not self._shape_gate(h, t):
                 continue
             feats = sorted(h.pool.models)
             cand = target_histograms(image, t.ellipse, silhouette=sil, features=feats,
@@ -721,6 +716,23 @@ class HighLevelTracker:
             if best is None or score < best[0]:
                 best = (score, hid)
         return None if best is None else best[1]
+
+    def _shape_gate(self, h: _HLT, t) -> bool:
+        """Shape gate of appearance association (§5.5.8): the HLT's axes and orientation
+        against the LLT's, Mahalanobis in the LLT's innovation covariance on (h, w, θ) plus
+        the observation noise, at the χ²₃ quantile ``shape_confidence``. Extension: the
+        covariance also holds the variance of the HLT's own observed axes over its last
+        frames — a tracker that followed fragments of varying size (camouflage, noise)
+        knows its shape only that well."""
+        from scipy.stats import chi2
+
+        S = t.covariance[np.ix_([4, 6, 8], [4, 6, 8])] + np.diag([16.0, 16.0, 0.04])
+        if len(h.area_ellipses) >= 3:
+            axes = np.array([(e.major, e.minor) for e in h.area_ellipses])
+            S = S + np.diag([*axes.var(axis=0), 0.0])
+        gate3 = chi2.ppf(self.config.association.shape_confidence, 3)
+        return bool(shape_distance2((h.ellipse.major, h.ellipse.minor, h.ellipse.angle),
+                                    (t.ellipse.major, t.ellipse.minor, t.ellipse.angle), S) < gate3)
 
     def _reveal_group(self, parent_id: int, split: _HLT, image, foreground,
                       events: list[HLTEvent]) -> None:

@@ -225,3 +225,20 @@ def test_a_fuller_view_of_a_fragment_tracked_target_continues_its_hlt():
     assert t._covered_target([1]) is None
     g.members = {1}
     assert t._covered_target([1]) == 1
+
+
+def test_the_shape_gate_widens_with_the_spread_of_the_hlts_own_axes():
+    # an HLT last seen as a 27x9 fragment against the whole person's LLT (about 51x18 px):
+    # outside the gate of the LLT's covariance; the same HLT whose observed axes ranged
+    # over 22-47 x 9-18 px (it followed fragments of varying size) passes
+    llt = _confirmed_llt_on(_rect_blob(52, 30, 16, 44))
+    t = _tracker_with(Ellipse(59.5, 40.0, 27, 9, np.pi / 2))
+    h = t._hlts[1]
+    assert not t._shape_gate(h, llt)
+    h.area_ellipses = [Ellipse(59.5, 40.0, 27, 9, np.pi / 2)] * 5
+    assert not t._shape_gate(h, llt)  # steady: no spread
+    h.area_ellipses = [Ellipse(59.5, 40.0, a, b, np.pi / 2)
+                       for a, b in ((22, 9), (47, 18), (33, 11), (24, 14), (27, 9))]
+    assert t._shape_gate(h, llt)
+    # a tracker of the whole person's size passes either way
+    assert t._shape_gate(_HLT(2, False, llt.ellipse, llt.box, 0), llt)
