@@ -96,7 +96,7 @@ def test_pf_crossing_identities_through_the_complete_occlusion():
     out, d, per = _run("pf-crossing", 180)
     assert per[2]["permanently_broken"] == 0 and per[2]["temporarily_broken"] == 0
     assert len(per[2]["result_ids"]) == 1
-    assert per[1]["permanently_broken"] <= 1
+    assert per[1]["permanently_broken"] == 0 and len(per[1]["result_ids"]) == 1
     # target 2 is small and poorly segmented in the strong noise (measured: 23 of its 180
     # frames matched at IoU 0.5); its one tracker must be there
     assert per[2]["matched_frames"] >= 15
