@@ -13,7 +13,8 @@ on a shared machine CPU time is what one core gives; wall time adds other jobs' 
 
 With ``--quality`` it reports instead the tracking figures of issue 4 per scenario and seed
 (identity: permanently / temporarily broken IDs; MOTA, IDF1, HOTA; the centre error of the
-frames tracked by ABT per target, mean/std as Table 6.4; event offsets per kind):
+frames tracked by ABT per target, mean/std; Table 6.4's x, y, major and minor axis errors
+over all frames per target; event offsets per kind):
 
     /work/venv/bin/python bench/bench_tracker.py --quality --seeds 0,1,2
 """
@@ -53,11 +54,10 @@ class _Frames(Sequence):
         return self._scene.ground_truth()
 
 
-def _abt_centre_errors(gt, result, per_target):
-    """Per ground-truth target: (mean, std, n) of the centre distance, in pixels, over the
-    frames in which its assigned HLT was tracked by ABT (Table 6.4)."""
-    import numpy as np
-
+def _paired_ellipses(gt, result, per_target, abt_only: bool) -> dict:
+    """Per ground-truth target: the (HLT ellipse, ground-truth ellipse) pairs of the frames
+    in which its assigned HLT and its ground truth both have one (only the frames the HLT
+    was in ABT with ``abt_only``)."""
     from hmtt.annotations import Kind
 
     gt_at = {(r.target_id, r.frame): r for r in gt.records if r.kind == Kind.SINGLE}
@@ -66,15 +66,45 @@ def _abt_centre_errors(gt, result, per_target):
         h = p.get("assigned_track")
         if h is None:
             continue
-        d = []
+        pairs = []
         for r in result.records:
-            if r.kind != Kind.SINGLE or r.target_id != h or dict(r.attributes).get("mode") != "abt":
+            if r.kind != Kind.SINGLE or r.target_id != h or r.ellipse is None:
+                continue
+            if abt_only and dict(r.attributes).get("mode") != "abt":
                 continue
             g = gt_at.get((p["target"], r.frame))
-            if g is not None and g.ellipse is not None and r.ellipse is not None:
-                d.append(float(np.hypot(r.ellipse.cx - g.ellipse.cx, r.ellipse.cy - g.ellipse.cy)))
-        if d:
-            out[p["target"]] = (round(float(np.mean(d)), 2), round(float(np.std(d)), 2), len(d))
+            if g is not None and g.ellipse is not None:
+                pairs.append((r.ellipse, g.ellipse))
+        if pairs:
+            out[p["target"]] = pairs
+    return out
+
+
+def _abt_centre_errors(gt, result, per_target):
+    """Per ground-truth target: (mean, std, n) of the centre distance, in pixels, over the
+    frames in which its assigned HLT was tracked by ABT."""
+    import numpy as np
+
+    out = {}
+    for target, pairs in _paired_ellipses(gt, result, per_target, abt_only=True).items():
+        d = [float(np.hypot(e.cx - f.cx, e.cy - f.cy)) for e, f in pairs]
+        out[target] = (round(float(np.mean(d)), 2), round(float(np.std(d)), 2), len(d))
+    return out
+
+
+def _table_6_4(gt, result, per_target):
+    """Per ground-truth target: Table 6.4's error statistics — mean and std of |Δx|, |Δy|,
+    |Δ major axis|, |Δ minor axis| (pixels) between its assigned HLT's ellipse and its
+    ground-truth ellipse, over every frame both exist (MBT and ABT), and the frames."""
+    import numpy as np
+
+    out = {}
+    for target, pairs in _paired_ellipses(gt, result, per_target, abt_only=False).items():
+        a = np.array([(abs(e.cx - f.cx), abs(e.cy - f.cy), abs(e.major - f.major),
+                       abs(e.minor - f.minor)) for e, f in pairs])
+        out[target] = {k: (round(float(a[:, i].mean()), 2), round(float(a[:, i].std()), 2))
+                       for i, k in enumerate(("x", "y", "major", "minor"))}
+        out[target]["frames"] = len(pairs)
     return out
 
 
@@ -104,6 +134,7 @@ def quality(scenarios, seeds, as_json: bool) -> int:
                          "hlt_groups": tr["hlt_groups"],
                          "per_target_ids": {p["target"]: p["result_ids"] for p in tr["per_target"]},
                          "abt_centre_error": _abt_centre_errors(gt, out.result, tr["per_target"]),
+                         "table_6_4": _table_6_4(gt, out.result, tr["per_target"]),
                          "events_matched_annotated_offset": per_kind,
                          "full_fps": out.summary["tracking_fps"]})
             r = rows[-1]
@@ -114,6 +145,7 @@ def quality(scenarios, seeds, as_json: bool) -> int:
                       f"{r['full_fps']} fps")
                 print(f"  ids per target {r['per_target_ids']}")
                 print(f"  ABT centre error per target (mean, std, frames) {r['abt_centre_error']}")
+                print(f"  Table 6.4 errors per target, all frames (mean, std) {r['table_6_4']}")
                 print(f"  events (matched, annotated, mean |offset|) {per_kind}", flush=True)
     if as_json:
         json.dump(rows, sys.stdout, indent=1)
