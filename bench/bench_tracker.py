@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")  # one core: no BLAS threads
+    os.environ[_v] = "1"  # one core: no BLAS threads (before numpy is imported)
 
 import argparse  # noqa: E402
 import json  # noqa: E402
@@ -167,6 +167,8 @@ def main(argv=None) -> int:
     p.add_argument("--wall", action="store_true",
                    help="speed: wall-clock time instead of the process's CPU time")
     a = p.parse_args(argv)
+    if a.repeat < 1:
+        p.error("--repeat must be >= 1")
     if a.quality:
         return quality(a.scenarios.split(","), [int(v) for v in a.seeds.split(",")], a.json)
     from hmtt.datasets import synth

@@ -312,13 +312,27 @@ class Mask:
 
     def to_full(self, width: int, height: int) -> np.ndarray:
         """(height, width) bool array of the whole image (parts outside it are dropped)."""
-        out = np.zeros((height, width), bool)
+        return self.window(0, 0, width, height)
+
+    def window(self, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+        """(y1 − y0, x1 − x0) bool array: the mask's pixels in the image window
+        ``[x0, x1) × [y0, y1)`` (parts outside the window are dropped)."""
+        out = np.zeros((max(y1 - y0, 0), max(x1 - x0, 0)), bool)
+        h, w = self.bits.shape
+        xa, ya = max(self.x0, x0), max(self.y0, y0)
+        xb, yb = min(self.x0 + w, x1), min(self.y0 + h, y1)
+        if xb > xa and yb > ya:
+            out[ya - y0:yb - y0, xa - x0:xb - x0] = self.bits[ya - self.y0:yb - self.y0,
+                                                              xa - self.x0:xb - self.x0]
+        return out
+
+    def clipped_box(self, width: int, height: int) -> tuple[int, int, int, int] | None:
+        """``(x0, y0, x1, y1)`` of the mask's array clipped to a ``width × height`` image,
+        or None when it lies wholly outside."""
         h, w = self.bits.shape
         xa, ya = max(self.x0, 0), max(self.y0, 0)
         xb, yb = min(self.x0 + w, width), min(self.y0 + h, height)
-        if xb > xa and yb > ya:
-            out[ya:yb, xa:xb] = self.bits[ya - self.y0:yb - self.y0, xa - self.x0:xb - self.x0]
-        return out
+        return (xa, ya, xb, yb) if xb > xa and yb > ya else None
 
     def bounding_box(self) -> Box:
         c = self.cropped()

@@ -313,7 +313,7 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     for e in hlt.finish():
         events.append(Event(e.kind, e.frame, e.targets, e.partners, e.group, e.end_frame))
     events.sort(key=lambda e: (e.frame, e.kind.value, e.targets))
-    seconds = time.perf_counter() - t0
+    seconds = clock() - t0  # the stage clock: wall time by default
     params = {"tracker": "hmtt", **config_to_dict(cfg)}
     prov = Provenance(tool="hmtt", version=__version__, parameters=attrs({"tracker": "hmtt"}))
     result = Annotation(sequence=sequence.info(), records=tuple(records), events=tuple(events),

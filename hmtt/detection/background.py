@@ -271,7 +271,8 @@ class BackgroundModel:
     intensity_mean, intensity_std : (H, W) float32 ndarray, μ^I and σ^I of the BIM
     thresholds : Thresholds or None (None until :func:`estimate_thresholds` ran)
     kept : (H, W) float32 ndarray, share of the training window's samples the motion filter
-        kept (eq. 5.2); 1 where the model was since re-estimated from background samples.
+        kept (eq. 5.2); 1 where the model has since been absorbed or re-estimated to a mean
+        more than 3 σ away (it learnt something new there).
         Well below the noise level (≈ 0.95) where something moved over the pixel during
         training: a ghost can only appear there (:class:`hmtt.lowlevel.ghosts.GhostMonitor`).
     """
@@ -293,6 +294,8 @@ class BackgroundModel:
         self.thresholds = thresholds
         self.kept = (np.ones(self.kind.shape, np.float32) if kept is None
                      else np.ascontiguousarray(kept, np.float32))
+        if self.kept.shape != self.kind.shape:
+            raise ValueError(f"kept must be {self.kind.shape}. Got {self.kept.shape}.")
         self._precompute()
 
     @property
@@ -630,8 +633,15 @@ class BackgroundUpdater:
             imean[iupd] = (cmean[0] + cmean[1] + cmean[2]) / 3.0
             ivar = (var[0] + var[1] + var[2] + 2.0 * (cross[0] + cross[1] + cross[2])) / 9.0
             istd[iupd] = np.sqrt(np.maximum(ivar, 0.0))
+        # the training's motion cue stays where the model was re-estimated to what it was
+        # (an object learnt in training and still there is re-estimated from its own
+        # samples); where the re-estimate moved the mean by more than 3 σ in a channel
+        # (intensity for BIM pixels) the model learnt something new: clean from now on
         kept = m.kept.copy()
-        kept[upd_bg | upd_sh | iupd] = 1.0  # re-estimated from background samples
+        moved = (np.abs(mean - m.mean) > 3.0 * m.std).any(axis=2) & (upd_bg | upd_sh)
+        moved |= iupd & (np.abs(imean - m.intensity_mean)
+                         > 3.0 * np.maximum(m.intensity_std, cfg.sigma_floor))
+        kept[moved] = 1.0
         kind = m.kind.copy()
         if self._none_idx.size and len(self._none_samples) >= 3:
             # Algorithm 4 note: a new background-modelling process in the next window.

@@ -151,32 +151,35 @@ class Detector:
 
         ``d_f / (d_f + d_m)``, with ``d_f`` the Bhattacharyya distance between the colour
         histograms (8 levels per channel) of the blob's pixels and of a ring around it
-        (width a quarter of the blob's smaller side, foreground pixels left out) in the
-        frame, and ``d_m`` the same in the model's mean image. A person differs from the
-        background around it in the frame, not in the model: a share near 1. A *ghost* —
-        a region the model learnt with an object on it that has since left — looks like
-        its surroundings in the frame and differs from them in the model: a share near 0
-        (the "contrast of newly created objects" the thesis proposes for ghost detection,
-        §7.2). 0.5 when neither differs or there is no ring.
+        (width a quarter of the blob's smaller side, at least 3 px; the blob itself and the
+        last :meth:`update`'s cleaned foreground left out) in the frame, and ``d_m`` the
+        same in the model's mean image. A person differs from the background around it in
+        the frame, not in the model: a share near 1. A *ghost* — a region the model learnt
+        with an object on it that has since left — looks like its surroundings in the
+        frame and differs from them in the model: a share near 0 (the "contrast of newly
+        created objects" the thesis proposes for ghost detection, §7.2). 0.5 when neither
+        differs, or when the blob or its ring has no pixel in the image.
         """
         if self.model is None:
             raise SequenceError("ring_contrast needs a trained background model")
         h, w = self.model.shape
         m = mask.cropped()
         bh, bw = m.bits.shape
+        if not m.bits.any():
+            return 0.5
         r = max(3, int(0.25 * min(bh, bw)))
         x0, y0 = max(m.x0 - r, 0), max(m.y0 - r, 0)
         x1, y1 = min(m.x0 + bw + r, w), min(m.y0 + bh + r, h)
-        if not m.bits.any() or x1 <= x0 or y1 <= y0:
+        if x1 <= x0 or y1 <= y0:
             return 0.5
-        crop = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        crop[m.y0 - y0:m.y0 - y0 + bh, m.x0 - x0:m.x0 - x0 + bw] = m.bits
+        inside = m.window(x0, y0, x1, y1)
         disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-        ring = cv2.dilate(crop, disk).astype(bool)
+        # dilating the window's part of the blob: a blob cut by the image border keeps its
+        # ring inside the image
+        ring = cv2.dilate(inside.view(np.uint8), disk).astype(bool) & ~inside
         if self._blob_mask is not None:
             ring &= ~self._blob_mask[y0:y1, x0:x1]
-        inside = crop.astype(bool)
-        if not ring.any():
+        if not ring.any() or not inside.any():
             return 0.5
         img = _image(image)[y0:y1, x0:x1]
         bg = np.clip(self.model.mean[y0:y1, x0:x1] + 0.5, 0, 255).astype(np.uint8)
@@ -187,10 +190,11 @@ class Detector:
     def absorb(self, mask: Mask, image: np.ndarray, foreground: np.ndarray | None = None) -> int:
         """Hand a region back to the background now (the top-down "incorporation of
         motionless objects into the background", §5.5): every pixel of ``mask``, and the
-        ``foreground`` pixels within 2 px of it, takes the frame's colour as its mean; its
-        spread (σ, a, b; σ^I for BIM pixels) becomes the model's median over the image,
-        until the updating window re-estimates it from its own samples (§5.3.4).
-        Unmodelled pixels are left to their own re-modelling. Returns the pixels changed.
+        ``foreground`` pixels within 2 px of it ((H, W) bool), takes the frame's colour as
+        its mean; its spread (σ, a, b; σ^I for BIM pixels) becomes the median of the other
+        pixels of the same model kind, until the updating window re-estimates it from its
+        own samples (§5.3.4). Unmodelled pixels are left to their own re-modelling.
+        Returns the pixels changed.
         """
         if self.model is None:
             raise SequenceError("absorb needs a trained background model")
@@ -198,6 +202,10 @@ class Detector:
         h, w = model.shape
         sel = mask.to_full(w, h).astype(np.uint8)
         if foreground is not None:
+            foreground = np.asarray(foreground)
+            if foreground.shape != (h, w) or foreground.dtype != bool:
+                raise ValueError(f"foreground must be a ({h}, {w}) bool array. Got "
+                                 f"{foreground.shape} {foreground.dtype}.")
             grown = cv2.dilate(sel, np.ones((5, 5), np.uint8)).astype(bool) & foreground
             sel = (sel.astype(bool) | grown)
         sel = sel.astype(bool)

@@ -72,12 +72,11 @@ def region_fractions(target: Mask, roi: np.ndarray, roi_with_border: np.ndarray)
     if area == 0:
         return 0.0, 0.0
     h, w = roi.shape
-    bh, bw = target.bits.shape
-    xa, ya = max(target.x0, 0), max(target.y0, 0)
-    xb, yb = min(target.x0 + bw, w), min(target.y0 + bh, h)
-    if xb <= xa or yb <= ya:
+    box = target.clipped_box(w, h)
+    if box is None:
         return 0.0, 0.0  # wholly outside the image
-    bits = target.bits[ya - target.y0:yb - target.y0, xa - target.x0:xb - target.x0]
+    xa, ya, xb, yb = box
+    bits = target.window(xa, ya, xb, yb)
     return (float((bits & roi[ya:yb, xa:xb]).sum()) / area,
             float((bits & roi_with_border[ya:yb, xa:xb]).sum()) / area)
 

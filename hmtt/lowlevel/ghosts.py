@@ -2,20 +2,28 @@
 
 A *ghost* is a region the background model learnt with an object on it — a person who
 hardly moved during the training window, a parked car — that is segmented as foreground
-once the object has left (thesis §2, "Ghosts": "only the latter [new] location should be
-identified as foreground"). The thesis leaves ghost detection as future work and names the
-cues: "an analysis of the speed and contrast of newly created objects" (§7.2), and lists
-"the incorporation of motionless objects into the background" among the top-down
-pathways (§5.5).
+once the object has left (thesis §2.2.1.1, "Ghosts": "only the latter [new] location
+should be identified as foreground"). The thesis leaves ghost detection as future work and
+names the cues: "an analysis of the speed and contrast of newly created objects" (§7.2),
+and lists "the incorporation of a motionless objects into the background" among the
+top-down pathways (§5.5).
 
-:class:`GhostMonitor` applies both cues to the confirmed LLTs after each frame: an LLT
-whose Kalman speed stays below ``ghost_speed`` and whose blob border is mostly an edge of
-the *model* image rather than of the frame (:meth:`Detector.edge_contrast` below
-``ghost_contrast``) for ``ghost_frames`` frames in a row is a ghost. Its blob is absorbed
-into the background (:meth:`Detector.absorb`) and the LLT is dropped from the bank, so
-the region stops producing observations from the next frame on. A person standing still
-keeps the edges of its own silhouette in the frame (contrast 0.5–0.9 on the synthetic
-scenes), so only the speed *and* the contrast together make a ghost.
+:class:`GhostMonitor` applies three cues to the confirmed LLTs after each frame. An LLT is
+a ghost when, for ``ghost_frames`` frames in a row,
+
+1. its Kalman speed is below ``ghost_speed`` (the speed cue);
+2. the model under its blob was learnt over motion: the mean share of training samples
+   the motion filter kept there (:attr:`BackgroundModel.kept`) is below ``ghost_kept`` —
+   only where something moved during training can the model hold an object that left;
+3. its blob stands out from its surroundings less in the frame than in the model
+   (:meth:`Detector.ring_contrast` below ``ghost_contrast``; the contrast cue).
+
+Its blob is then absorbed into the background (:meth:`Detector.absorb`) and the LLT is
+dropped from the bank, so the region stops producing observations from the next frame
+on. A person standing still stands out from its surroundings in the frame (contrast
+0.5–0.85 on the synthetic scenes); a person standing where someone walked during training
+(low kept share) is kept by the contrast cue, and one with a look-alike background by the
+kept share when its pixels were clean in training.
 """
 
 from __future__ import annotations
@@ -77,12 +85,12 @@ class GhostMonitor:
 
 
 def _mean_under(values: np.ndarray, mask) -> float:
-    """Mean of an (H, W) image over a :class:`~hmtt.geometry.Mask`'s pixels (1.0 if none)."""
-    m = mask.cropped()
+    """Mean of an (H, W) image over a :class:`~hmtt.geometry.Mask`'s pixels inside the
+    image (1.0 if none)."""
     h, w = values.shape
-    bh, bw = m.bits.shape
-    x1, y1 = min(m.x0 + bw, w), min(m.y0 + bh, h)
-    bits = m.bits[:y1 - m.y0, :x1 - m.x0]
-    if not bits.any():
+    box = mask.clipped_box(w, h)
+    if box is None:
         return 1.0
-    return float(values[m.y0:y1, m.x0:x1][bits].mean())
+    x0, y0, x1, y1 = box
+    bits = mask.window(x0, y0, x1, y1)
+    return float(values[y0:y1, x0:x1][bits].mean()) if bits.any() else 1.0

@@ -276,6 +276,35 @@ def test_updater_absorbs_background_and_not_people():
     assert new.thresholds == TH
 
 
+def test_updating_keeps_the_training_motion_cue_unless_the_mean_moves():
+    # kept = 0.8 everywhere; a 10-frame window re-estimates every pixel: columns 0-4 from
+    # samples at their old mean (an object learnt in training, still there: the cue
+    # stays), columns 5-9 from samples 20 grey levels away (> 3 σ: the model learnt
+    # something new there, kept = 1)
+    h, w = 4, 10
+    cfg = DetectionConfig(update_window=10, update_min_fraction=0.8)
+    model = BackgroundModel(np.full((h, w), ModelKind.BCM, np.uint8),
+                            np.full((h, w, 3), 100.0, np.float32),
+                            np.full((h, w, 3), 2.0, np.float32), np.full((h, w), 0.02, np.float32),
+                            np.ones((h, w), np.float32), np.zeros((h, w), np.float32),
+                            np.zeros((h, w), np.float32), cfg, TH,
+                            kept=np.full((h, w), 0.8, np.float32))
+    upd = BackgroundUpdater(model)
+    img = np.full((h, w, 3), 100, np.uint8)
+    img[:, 5:] = 120
+    everywhere = np.ones((h, w), bool)
+    for _ in range(10):
+        new = upd.accumulate(img.transpose(2, 0, 1).astype(np.float32), everywhere,
+                             np.zeros((h, w), bool), np.zeros((h, w), bool))
+    np.testing.assert_allclose(new.mean[:, 5:], 120.0, atol=1e-3)
+    np.testing.assert_array_equal(new.kept[:, :5], np.float32(0.8))
+    np.testing.assert_array_equal(new.kept[:, 5:], 1.0)
+    with pytest.raises(ValueError, match="kept must be"):
+        BackgroundModel(model.kind, model.mean, model.std, model.a, model.b,
+                        model.intensity_mean, model.intensity_std, cfg, TH,
+                        kept=np.ones((1, 1), np.float32))
+
+
 def _reference_bcm(samples: np.ndarray, cfg: DetectionConfig):
     """μ, σ, a, b of (K, 3) samples the straightforward way (eqs. 5.5–5.8, float64)."""
     x = samples.astype(np.float64)

@@ -182,6 +182,16 @@ def test_a_target_joining_a_group_starts_a_grouping_stretch_with_each_member():
     t._frame = 31
     t._event_management(np.zeros((H, W, 3), np.uint8), ev)
     assert [e for e in ev if e.kind == EventKind.GROUPING] == []  # one event per stretch
+    # the group loses its observation (the members are splitting), then has it again
+    # (grouped again): the same stretch of interaction, no new grouping event
+    kinds = []
+    for frame, observed in ((32, False), (33, True)):
+        g.observed = observed
+        t._frame = frame
+        ev = []
+        t._event_management(np.zeros((H, W, 3), np.uint8), ev)
+        kinds.append(sorted({e.kind for e in ev}, key=str))
+    assert kinds == [[EventKind.SPLITTING], [EventKind.GROUPED]]
 
 
 def _confirmed_llt_on(blob):

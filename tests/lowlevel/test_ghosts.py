@@ -142,6 +142,100 @@ def test_a_ghost_is_handed_back_after_ghost_frames_and_disappears():
     assert mon0.handed_back == [] and len(per0[-1][0].observations) == 1
 
 
+def test_a_ghost_is_handed_back_with_background_updating_on():
+    # the square sways over the whole 70-frame training window; the tracker replays it
+    # from frame 0 and the updater's first window (frames 0-49) re-estimates the square's
+    # pixels from the square's own samples: their mean does not move, so the training's
+    # motion cue (kept) stays and the ghost left at frame 70 is still handed back
+    det_cfg = DetectionConfig(training_frames=50, threshold_frames=20, min_blob_area=30,
+                              update_window=50)
+    frames = _ghost_scene(130, sway_frames=70)
+    mon, per_frame = _run(frames, det_cfg, LowLevelConfig(), train=70)
+    assert [f for f, _ in mon.handed_back] == [79]  # 70 + confirmation + 8 frames
+    assert per_frame[-1][0].observations == ()
+
+
+@pytest.mark.parametrize("override", [{"ghost_kept": 0.5}, {"ghost_contrast": 0.01},
+                                      {"ghost_frames": 200}])
+def test_every_ghost_cue_is_required(override):
+    # the ghost of the swaying square fails each cue in turn: its kept share (about 0.9)
+    # is not below 0.5, its contrast (about 0.3) is not below 0.01, and it is not seen for
+    # 200 frames (the speed cue: test_the_ghost_count_needs_consecutive_frames)
+    det_cfg = DetectionConfig(training_frames=40, threshold_frames=5, min_blob_area=30,
+                              update_window=0)
+    frames = _ghost_scene(90, sway_frames=45)
+    cfg = LowLevelConfig(**{"ghost_frames": 6, **override})
+    mon, per_frame = _run(frames, det_cfg, cfg, train=45)
+    assert mon.handed_back == []
+    assert len(per_frame[-1][0].observations) == 1
+
+
+class _FakeDetector:
+    """Scripted ring contrasts; a kept share of 0.5 everywhere; records absorptions."""
+
+    def __init__(self, contrasts):
+        from types import SimpleNamespace
+
+        self.contrasts = list(contrasts)
+        self.model = SimpleNamespace(kept=np.full((H, W), 0.5, np.float32))
+        self.absorbed = []
+
+    def ring_contrast(self, mask, image):
+        return self.contrasts.pop(0)
+
+    def absorb(self, mask, image, foreground=None):
+        self.absorbed.append(mask)
+        return mask.area
+
+
+def _fake_step(mon, det, speed=0.0, frame=0):
+    from types import SimpleNamespace
+
+    track = SimpleNamespace(track_id=7, confirmed=True, observation=0,
+                            blob=SimpleNamespace(mask=_square_mask()),
+                            state=np.array([0.0, speed, 0.0, 0.0, 0, 0, 0, 0, 0]))
+    tracks = SimpleNamespace(frame=frame, tracks=[track])
+    dropped = []
+    bank = SimpleNamespace(drop=lambda ids: dropped.extend(ids))
+    out = mon.step(det, None, SimpleNamespace(ready=True, foreground=None), tracks, bank)
+    return out, dropped
+
+
+def test_the_ghost_count_needs_consecutive_frames():
+    # ghost_frames = 3: low contrast twice, one high-contrast frame, then three low ones:
+    # handed back at the third of those, not at the fourth low frame overall
+    mon = GhostMonitor(LowLevelConfig(ghost_frames=3))
+    det = _FakeDetector([0.2, 0.2, 0.9, 0.2, 0.2, 0.2])
+    got = [_fake_step(mon, det, frame=k) for k in range(6)]
+    assert [out for out, _ in got] == [(), (), (), (), (), (7,)]
+    assert got[5][1] == [7] and len(det.absorbed) == 1 and mon.handed_back == [(5, 7)]
+    # a moving LLT is not counted (and its contrast is not even computed)
+    mon = GhostMonitor(LowLevelConfig(ghost_frames=1))
+    det = _FakeDetector([])
+    assert _fake_step(mon, det, speed=2.0) == ((), [])
+
+
+def test_mean_under_and_ring_contrast_of_masks_cut_by_the_image_border():
+    from hmtt.lowlevel.ghosts import _mean_under
+
+    values = np.zeros((H, W), np.float32)
+    values[:, :5] = 1.0
+    # a 10x10 mask at (-5, -5): its 5x5 inside the image all have value 1
+    bits = np.ones((10, 10), bool)
+    assert _mean_under(values, Mask(-5, -5, bits)) == 1.0
+    assert _mean_under(values, Mask(W + 3, 0, bits)) == 1.0  # wholly outside: no pixel
+    assert _mean_under(values, Mask(-10, -10, np.ones((H + 20, W + 20), bool))) == pytest.approx(5 / W)
+    # a red square cut by the left border, on a grey model: still an object (share 1)
+    det = _fitted(_flat())
+    frame = _flat()
+    frame[20:40, 0:6] = RED
+    cut = Mask(-4, 20, np.ones((20, 10), bool))
+    assert det.ring_contrast(cut, frame) == pytest.approx(1.0)
+    assert det.ring_contrast(Mask(-40, 0, np.ones((5, 5), bool)), frame) == 0.5
+    big = Mask(-5, -5, np.ones((H + 10, W + 10), bool))  # no ring left in the image
+    assert det.ring_contrast(big, frame) == 0.5
+
+
 def test_a_person_standing_still_is_not_a_ghost():
     # the square enters after training and stands still over pixels the model learnt with
     # motion (the swaying square of the training): slow and over low kept shares, but it
