@@ -324,6 +324,8 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
                "hlt_targets": len(result.target_ids(Kind.SINGLE)),
                "hlt_groups": len(result.target_ids(Kind.GROUP)),
                "llts_confirmed": len(low.target_ids(Kind.SINGLE)), "events": len(events),
+               # [frame, LLT id] of every ghost handed back to the background (GhostMonitor)
+               "ghosts_handed_back": [list(g) for g in ghosts.handed_back],
                "training_seconds": round(t_train, 3),
                "stage_seconds": {k: round(v, 3) for k, v in stage.items()},
                # frames per second of the per-frame work (training and frame decoding excluded)
@@ -356,11 +358,13 @@ def run_llt(sequence: Sequence, *, config: Any = None, regions: Any = None, quie
     blobs: dict[int, tuple[Ellipse, ...]] = {}
     class_maps: dict[int, np.ndarray] = {}
     created: set[int] = set()
+    ghosts: list[list[int]] = []
     n = 0
     for step in progress(track_sequence(sequence, mcfg, regs), total=len(sequence),
                          desc=f"llt {sequence.name}", quiet=quiet):
         n += 1
         created.update(step.tracks.created)
+        ghosts.extend([step.frame.number, g] for g in step.ghosts)
         for t in step.tracks.confirmed:
             records.append(TargetRecord(step.frame.number, t.track_id, Kind.SINGLE,
                                         ellipse=t.ellipse, box=t.box, source=Source.TRACKER,
@@ -374,7 +378,9 @@ def run_llt(sequence: Sequence, *, config: Any = None, regions: Any = None, quie
     result = Annotation(sequence=sequence.info(), records=tuple(records), provenance=prov)
     summary = {"tracker": "llt", "frames": n, "seconds": round(seconds, 3),
                "fps": round(n / seconds, 2) if seconds > 0 else None,
-               "llts_created": len(created), "llts_confirmed": len(result.target_ids())}
+               "llts_created": len(created), "llts_confirmed": len(result.target_ids()),
+               # [frame, LLT id] of every ghost handed back to the background (GhostMonitor)
+               "ghosts_handed_back": ghosts}
     names = {int(c): c.name for c in PixelClass}
     return TrackingOutput(result, None, blobs if keep_layers else None,
                           class_maps if keep_layers else None, names,

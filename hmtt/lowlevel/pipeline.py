@@ -33,11 +33,13 @@ class MotionTrackingConfig:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class MotionStep:
-    """One frame's results: the frame, the detection level's output, the LLT bank's."""
+    """One frame's results: the frame, the detection level's output, the LLT bank's, and
+    the ids of the LLTs handed back to the background as ghosts after this frame."""
 
     frame: Frame
     detection: DetectionResult
     tracks: LowLevelResult
+    ghosts: tuple[int, ...] = ()
 
 
 def track_sequence(sequence: Sequence, config: MotionTrackingConfig | None = None,
@@ -64,5 +66,4 @@ def track_sequence(sequence: Sequence, config: MotionTrackingConfig | None = Non
     for frame in sequence:
         d = det.update(frame)
         tracks = llt.update(d.observations, frame=frame.number)
-        ghosts.step(det, frame.image, d, tracks, llt)
-        yield MotionStep(frame, d, tracks)
+        yield MotionStep(frame, d, tracks, ghosts.step(det, frame.image, d, tracks, llt))

@@ -41,6 +41,7 @@ def test_llt_writes_mot_and_xml_with_the_right_frame_numbers(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["tracker"] == "llt" and summary["frames"] == 40
     assert summary["llts_confirmed"] >= 1
+    assert summary["ghosts_handed_back"] == []  # a clean folder scene: no ghost
     rows = [line.split(",") for line in (out / "tracks.txt").read_text().splitlines()]
     assert rows and len(rows[0]) == 10
     frames = sorted({int(r[0]) for r in rows})
@@ -130,3 +131,13 @@ def test_hmtt_is_the_default_and_writes_tracks_groups_and_events(tmp_path, capsy
     # person 6 exits through the left border and people enter from the right (synthetic.md)
     assert EventKind.ENTERING in kinds and EventKind.EXITING in kinds
     assert all(e.frame <= 89 for e in ann.events)
+
+
+def test_the_summary_lists_the_ghosts_handed_back(tmp_path, capsys):
+    # pf-crossing: target 1 sways through the training window, its ghost (LLT 23) is
+    # handed back to the background at frame 67 (docs/detection.md); the same in both stages
+    for tracker in ("llt", "hmtt"):
+        rc = track.main(["synth:pf-crossing:0:384x288:90", "--out", str(tmp_path / tracker),
+                         "--tracker", tracker, "--quiet", "--json"])
+        assert rc == 0
+        assert json.loads(capsys.readouterr().out)["ghosts_handed_back"] == [[67, 23]]
