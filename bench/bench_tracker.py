@@ -123,7 +123,8 @@ def quality(scenarios, seeds, as_json: bool) -> int:
             d = score(gt, with_low_level(out.result, out.low_level), EvalConfig()).to_json_dict()
             tr = d["trajectory"]
             ev = d["events"]
-            per_kind = {k: (v["matched"], v["annotated"], v["mean_abs_offset"])
+            per_kind = {k: (v["matched"], v["annotated"], v["spurious"],
+                            None if v["mean_abs_offset"] is None else round(v["mean_abs_offset"], 2))
                         for k, v in ev["per_kind"].items() if v["annotated"]}
             rows.append({"scenario": name, "seed": seed, "MOTA": round(d["MOTA"], 3),
                          "IDF1": round(d["IDF1"], 3), "HOTA": round(d["HOTA"], 3),
@@ -135,7 +136,7 @@ def quality(scenarios, seeds, as_json: bool) -> int:
                          "per_target_ids": {p["target"]: p["result_ids"] for p in tr["per_target"]},
                          "abt_centre_error": _abt_centre_errors(gt, out.result, tr["per_target"]),
                          "table_6_4": _table_6_4(gt, out.result, tr["per_target"]),
-                         "events_matched_annotated_offset": per_kind,
+                         "events_matched_annotated_spurious_offset": per_kind,
                          "full_fps": out.summary["tracking_fps"]})
             r = rows[-1]
             if not as_json:
@@ -146,7 +147,7 @@ def quality(scenarios, seeds, as_json: bool) -> int:
                 print(f"  ids per target {r['per_target_ids']}")
                 print(f"  ABT centre error per target (mean, std, frames) {r['abt_centre_error']}")
                 print(f"  Table 6.4 errors per target, all frames (mean, std) {r['table_6_4']}")
-                print(f"  events (matched, annotated, mean |offset|) {per_kind}", flush=True)
+                print(f"  events (matched, annotated, spurious, mean |offset|) {per_kind}", flush=True)
     if as_json:
         json.dump(rows, sys.stdout, indent=1)
         print()

@@ -37,6 +37,7 @@ class HighLevelConfig:
     abt_min_foreground: float = 0.1  # ABT estimate of a non-occluded target needs this foreground share under its ellipse (motion cue, §5.5.6.3, default)
     group_memory: int = 50  # frames a lost single HLT still counts under a new blob for group instantiation (§5.5.2, default)
     reselect_every: int = 5  # feature selection (all 49 features) every this many appearance updates; pool models every update (§5.5.4, default)
+    split_confirm_frames: int = 3  # a splitting event is reported, dated at its first frame, once the split has lasted this many frames; back in the same group sooner (the group's observation flickered), neither it nor the new grouped event is reported (event stream only; 1: every change of state, default)
 
     def __post_init__(self) -> None:
         if not 0 < self.support_overlap <= 1:
@@ -58,5 +59,7 @@ class HighLevelConfig:
             raise ValueError(f"group_memory must be >= 0. Got {self.group_memory}.")
         if self.reselect_every < 1:
             raise ValueError(f"reselect_every must be >= 1. Got {self.reselect_every}.")
+        if self.split_confirm_frames < 1:
+            raise ValueError(f"split_confirm_frames must be >= 1. Got {self.split_confirm_frames}.")
         if self.recovery_distance <= 0:
             raise ValueError(f"recovery_distance must be > 0. Got {self.recovery_distance}.")

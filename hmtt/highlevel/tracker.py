@@ -183,6 +183,7 @@ class HighLevelTracker:
         self._frame = -1
         self._interactions: dict[int, InteractionState] = {}
         self._grouping_pairs: set[tuple[int, int]] = set()
+        self._pending_splits: dict[int, HLTEvent] = {}  # target -> its splitting event, not yet confirmed
 
     # ------------------------------------------------------------------ top-down pathways
     def merge_observations(self, observations, width: int, height: int) -> tuple:
@@ -913,9 +914,25 @@ class HighLevelTracker:
                             for gid, g in groups.items()})
         states, ev = update_interactions(self._interactions, facts)
         self._interactions = states
+        confirm = cfg.split_confirm_frames
         for kind, tid, partners, gid in ev:
-            if kind != "grouping":
-                events.append(HLTEvent(EventKind(kind), self._frame, (tid,), partners, gid))
+            if kind == "grouping":
+                continue
+            e = HLTEvent(EventKind(kind), self._frame, (tid,), partners, gid)
+            if kind == "splitting" and confirm > 1:
+                self._pending_splits[tid] = e  # reported once the split has lasted
+                continue
+            pending = self._pending_splits.get(tid)
+            if kind == "grouped" and pending is not None and pending.group == gid:
+                # back in the same group before the split lasted: the group's observation
+                # flickered; neither the splitting nor this grouped is an event
+                del self._pending_splits[tid]
+                continue
+            events.append(e)
+        for tid, e in sorted(self._pending_splits.items()):
+            if self._frame - e.frame + 1 >= confirm or tid not in singles:
+                events.append(e)
+                del self._pending_splits[tid]
         # grouping is an event of a pair: one per stretch in which i and j interact —
         # grouping, grouped together or splitting from each other (the Table 6.5 form); a
         # pair that becomes grouped at once (a target joining a group takes every member as
@@ -938,6 +955,9 @@ class HighLevelTracker:
             alive_members = {m for m in g.members if m in singles}
             still = any(collisions.get(m, frozenset()) & alive_members for m in alive_members)
             if not g.observed and not still:
+                for m in sorted(alive_members):  # the split was real
+                    if m in self._pending_splits:
+                        events.append(self._pending_splits.pop(m))
                 events.append(HLTEvent(EventKind.DISSOLVING, self._frame,
                                        tuple(sorted(alive_members)), (), gid))
                 events.append(self._group_event(g, self._frame - 1))
@@ -1010,10 +1030,13 @@ class HighLevelTracker:
                         g.hlt_id, end_frame=max(last, g.created))
 
     def finish(self) -> tuple[HLTEvent, ...]:
-        """Events still open at the end of the sequence: the ``group`` event of every live
-        group tracker (its lifetime up to the last frame). Call once after the last frame."""
-        return tuple(self._group_event(g, self._frame) for _, g in sorted(self._hlts.items())
-                     if g.is_group)
+        """Events still open at the end of the sequence: the splitting events not yet
+        confirmed and the ``group`` event of every live group tracker (its lifetime up to
+        the last frame). Call once after the last frame."""
+        pending = tuple(e for _, e in sorted(self._pending_splits.items()))
+        self._pending_splits = {}
+        return pending + tuple(self._group_event(g, self._frame)
+                               for _, g in sorted(self._hlts.items()) if g.is_group)
 
     def _drop(self, hid: int) -> None:
         h = self._hlts.pop(hid, None)
