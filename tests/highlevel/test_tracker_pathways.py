@@ -254,16 +254,13 @@ def test_the_shape_gate_widens_with_the_spread_of_the_hlts_own_axes():
     assert t._shape_gate(_HLT(2, False, llt.ellipse, llt.box, 0), llt)
 
 
-def test_a_flickering_group_observation_reports_no_split_and_a_lasting_one_is_dated_back():
-    # 1 and 2 grouped in group 9; its observation drops for one frame (31) and comes back:
-    # with split_confirm_frames = 3 neither splitting nor grouped-again is reported; then
-    # it drops for good at 40: one splitting event per member, dated 40, reported at 42
-    from hmtt.annotations import EventKind
+def _grouped_pair(cfg=HighLevelConfig()):
+    """A tracker with targets 1 and 2 grouped in observed group tracker 9."""
     from hmtt.highlevel.interactions import InteractionState
 
     a = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
     b = Ellipse(55.0, 50.0, 60, 20, np.pi / 2)
-    t = _tracker_with(a, b)
+    t = _tracker_with(a, b, cfg=cfg)
     t._roi = np.ones((H, W), bool)
     g = _HLT(9, True, a, Box(20, 10, 80, 80), 0)
     g.members, g.observed = {1, 2}, True
@@ -271,10 +268,20 @@ def test_a_flickering_group_observation_reports_no_split_and_a_lasting_one_is_da
     t._interactions = {1: InteractionState(group=9, grouped_with=frozenset({2})),
                        2: InteractionState(group=9, grouped_with=frozenset({1}))}
     t._grouping_pairs = {(1, 2)}
+    return t, g
+
+
+def test_a_flickering_group_observation_reports_no_split_and_a_lasting_one_is_dated_back():
+    # 1 and 2 grouped in group 9; its observation drops for one frame (31) and comes back:
+    # with split_confirm_frames = 3 neither splitting nor grouped-again is reported; then
+    # it drops for good at 40: one splitting event per member, dated 40, reported at 42
+    from hmtt.annotations import EventKind
+
+    t, g = _grouped_pair()
     img = np.zeros((H, W, 3), np.uint8)
     reported = {}
     for frame in range(30, 44):
-        g.observed = frame not in (31,) and frame < 40
+        g.observed = frame != 31 and frame < 40
         t._frame = frame
         ev = []
         t._event_management(img, ev)
@@ -284,13 +291,8 @@ def test_a_flickering_group_observation_reports_no_split_and_a_lasting_one_is_da
     assert sorted(reported[42]) == [(EventKind.SPLITTING, 40, (1,)), (EventKind.SPLITTING, 40, (2,))]
     assert reported[43] == []
     # every change of state reported with split_confirm_frames = 1
-    t1 = _tracker_with(a, b, cfg=HighLevelConfig(split_confirm_frames=1))
-    t1._roi = np.ones((H, W), bool)
-    g1 = _HLT(9, True, a, Box(20, 10, 80, 80), 0)
-    g1.members, g1.observed = {1, 2}, False
-    t1._hlts[9] = g1
-    t1._interactions = {1: InteractionState(group=9, grouped_with=frozenset({2})),
-                        2: InteractionState(group=9, grouped_with=frozenset({1}))}
+    t1, g1 = _grouped_pair(HighLevelConfig(split_confirm_frames=1))
+    g1.observed = False
     t1._frame = 31
     ev = []
     t1._event_management(img, ev)
