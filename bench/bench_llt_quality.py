@@ -159,14 +159,21 @@ def main(argv=None) -> int:
     ap.add_argument("--synthetic", action="store_true", help="only the synthetic scenes")
     ap.add_argument("--real", action="store_true", help="only CAVIAR and TUD-Campus")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--seeds", default="0",
+                    help="seeds of the synthetic scenes, comma-separated (default 0: the figures of issue 3)")
     a = ap.parse_args(argv)
+    try:
+        seeds = [int(v) for v in a.seeds.split(",")]
+    except ValueError:
+        ap.error(f"--seeds must be integers separated by commas. Got {a.seeds!r}.")
     both = not (a.synthetic or a.real)
     out: dict = {"synthetic": [], "real": []}
     if a.synthetic or both:
         for sc in ("conditions", "groups", "pf-crossing"):
-            out["synthetic"].append(synthetic(sc))
-            if not a.json:
-                print(json.dumps(out["synthetic"][-1]), flush=True)
+            for seed in seeds:
+                out["synthetic"].append(synthetic(sc, seed))
+                if not a.json:
+                    print(json.dumps(out["synthetic"][-1]), flush=True)
     if a.real or both:
         cav = DATA / "caviar_EnterExitCrossingPaths1front"
         if cav.is_dir():
