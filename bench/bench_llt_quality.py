@@ -13,7 +13,7 @@ confirmed LLTs matched per person.
 
 Usage::
 
-    python bench/bench_llt_quality.py [--synthetic] [--real] [--json]
+    python bench/bench_llt_quality.py [--synthetic] [--real] [--json] [--seeds 0,1,2]
 """
 
 from __future__ import annotations
