@@ -326,13 +326,15 @@ class Mask:
                                                               xa - self.x0:xb - self.x0]
         return out
 
-    def clipped_box(self, width: int, height: int) -> tuple[int, int, int, int] | None:
-        """``(x0, y0, x1, y1)`` of the mask's array clipped to a ``width × height`` image,
-        or None when it lies wholly outside."""
+    def clipped(self, width: int, height: int) -> "Mask":
+        """The part of the mask inside a ``width × height`` image, placed where it is (its
+        array is the mask's array cut to the image; empty when wholly outside)."""
         h, w = self.bits.shape
         xa, ya = max(self.x0, 0), max(self.y0, 0)
         xb, yb = min(self.x0 + w, width), min(self.y0 + h, height)
-        return (xa, ya, xb, yb) if xb > xa and yb > ya else None
+        if xb <= xa or yb <= ya:
+            return Mask.empty()
+        return Mask(xa, ya, self.window(xa, ya, xb, yb))
 
     def bounding_box(self) -> Box:
         c = self.cropped()

@@ -258,7 +258,6 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
     events: list[Event] = []
     blobs: dict[int, tuple[Ellipse, ...]] = {}
     class_maps: dict[int, np.ndarray] = {}
-    bg_model, bg_image = None, None
     n = 0
     stage = {"detection": 0.0, "lowlevel": 0.0, "highlevel": 0.0}  # per-frame work, seconds
     t_train = clock() - t0
@@ -272,10 +271,8 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
         tc = clock()
         lr = llt.update(obs, frame=frame.number, not_validated=refuse)
         td = clock()
-        if det.model is not bg_model:
-            bg_model = det.model
-            bg_image = np.clip(bg_model.mean + 0.5, 0, 255).astype(np.uint8)
-        hr = hlt.update(frame.image, frame.number, lr, foreground=d.foreground, background=bg_image)
+        hr = hlt.update(frame.image, frame.number, lr, foreground=d.foreground,
+                        background=det.model.mean_image)
         ghosts.step(det, frame.image, d, lr, llt)  # from the next frame on (§5.5 top-down)
         stage["detection"] += tb - ta
         stage["lowlevel"] += td - tc

@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "hmtt"
 
 # a module of each layer may import only the layers listed for it (and the shared types)
-SHARED = {"hmtt", "hmtt.errors", "hmtt.geometry", "hmtt.frame", "hmtt.annotations",
+SHARED = {"hmtt", "hmtt.errors", "hmtt.geometry", "hmtt.histograms", "hmtt.frame", "hmtt.annotations",
           "hmtt.config", "hmtt._io", "hmtt._progress", "hmtt.datasets.sequence"}
 ALLOWED = {
     "detection": {"detection"},

@@ -296,11 +296,22 @@ class BackgroundModel:
                      else np.ascontiguousarray(kept, np.float32))
         if self.kept.shape != self.kind.shape:
             raise ValueError(f"kept must be {self.kind.shape}. Got {self.kept.shape}.")
+        self._mean_image: np.ndarray | None = None
         self._precompute()
 
     @property
     def shape(self) -> tuple[int, int]:
         return (self.height, self.width)
+
+    @property
+    def mean_image(self) -> np.ndarray:
+        """(H, W, 3) uint8 RGB: the BCM means rounded, the learnt background image (read-only,
+        computed once per model)."""
+        if self._mean_image is None:
+            img = np.clip(self.mean + 0.5, 0, 255).astype(np.uint8)
+            img.setflags(write=False)
+            self._mean_image = img
+        return self._mean_image
 
     def with_thresholds(self, thresholds: Thresholds) -> "BackgroundModel":
         return BackgroundModel(self.kind, self.mean, self.std, self.a, self.b,

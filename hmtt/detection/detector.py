@@ -30,6 +30,7 @@ from hmtt.detection.segmentation import Workspace, _segment
 from hmtt.errors import SequenceError
 from hmtt.frame import Frame
 from hmtt.geometry import Mask
+from hmtt.histograms import hellinger
 
 __all__ = ["Detector", "DetectionResult"]
 
@@ -149,7 +150,7 @@ class Detector:
         """How much more a blob stands out from its surroundings in the frame than in the
         background model, as a share in [0, 1].
 
-        ``d_f / (d_f + d_m)``, with ``d_f`` the Bhattacharyya distance between the colour
+        ``d_f / (d_f + d_m)``, with ``d_f`` the distance sqrt(1 − ρ) between the colour
         histograms (8 levels per channel) of the blob's pixels and of a ring around it
         (width a quarter of the blob's smaller side, at least 3 px; the blob itself and the
         last :meth:`update`'s cleaned foreground left out) in the frame, and ``d_m`` the
@@ -182,8 +183,8 @@ class Detector:
         if not ring.any() or not inside.any():
             return 0.5
         img = _image(image)[y0:y1, x0:x1]
-        bg = np.clip(self.model.mean[y0:y1, x0:x1] + 0.5, 0, 255).astype(np.uint8)
-        d = [_bhattacharyya(_colour_hist(x, inside), _colour_hist(x, ring)) for x in (img, bg)]
+        bg = self.model.mean_image[y0:y1, x0:x1]
+        d = [float(hellinger(_colour_hist(x, inside), _colour_hist(x, ring))) for x in (img, bg)]
         total = d[0] + d[1]
         return 0.5 if total <= 1e-9 else d[0] / total
 
@@ -200,15 +201,14 @@ class Detector:
             raise SequenceError("absorb needs a trained background model")
         model = self.model
         h, w = model.shape
-        sel = mask.to_full(w, h).astype(np.uint8)
+        sel = mask.to_full(w, h)
         if foreground is not None:
             foreground = np.asarray(foreground)
             if foreground.shape != (h, w) or foreground.dtype != bool:
                 raise ValueError(f"foreground must be a ({h}, {w}) bool array. Got "
                                  f"{foreground.shape} {foreground.dtype}.")
-            grown = cv2.dilate(sel, np.ones((5, 5), np.uint8)).astype(bool) & foreground
-            sel = (sel.astype(bool) | grown)
-        sel = sel.astype(bool)
+            sel = sel | (cv2.dilate(sel.view(np.uint8), np.ones((5, 5), np.uint8)).view(bool)
+                         & foreground)
         img = check_image(_image(image), model.shape, what="absorbed frame").astype(np.float32)
         bcm = sel & model.bcm_mask
         bim = sel & model.bim_mask
@@ -277,14 +277,9 @@ class Detector:
         return DetectionResult(idx, True, seg.class_map, fg, cleaned, blobs, obs, updated)
 
 
-
 def _colour_hist(img: np.ndarray, sel: np.ndarray) -> np.ndarray:
     """Normalised 512-bin colour histogram (8 levels per channel) of the pixels ``sel``."""
     q = (img[sel] >> 5).astype(np.int32)
     h = np.bincount(q[:, 0] * 64 + q[:, 1] * 8 + q[:, 2], minlength=512).astype(np.float64)
     return h / max(h.sum(), 1.0)
 
-
-def _bhattacharyya(p: np.ndarray, q: np.ndarray) -> float:
-    """Bhattacharyya distance sqrt(1 − Σ sqrt(p q)) of two normalised histograms."""
-    return float(np.sqrt(max(0.0, 1.0 - float(np.sqrt(p * q).sum()))))

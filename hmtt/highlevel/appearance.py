@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hmtt.geometry import Ellipse
+from hmtt.histograms import bhattacharyya, hellinger
 
 __all__ = [
     "FEATURE_WEIGHTS",
@@ -202,16 +203,6 @@ def variance_ratio(target: np.ndarray, background: np.ndarray,
     within = var(p) + var(clutter)
     between = var((p + clutter) / 2.0)
     return np.divide(between, within, out=np.zeros_like(between), where=within > 1e-12)
-
-
-def bhattacharyya(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Bhattacharyya coefficient ρ = Σ_k sqrt(p_k q_k) along the last axis (eq. 5.40)."""
-    return np.sqrt(np.asarray(p, float) * np.asarray(q, float)).sum(axis=-1)
-
-
-def hellinger(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Histogram distance d = sqrt(1 − ρ(p, q)) (eq. 5.39)."""
-    return np.sqrt(np.clip(1.0 - bhattacharyya(p, q), 0.0, None))
 
 
 @dataclass

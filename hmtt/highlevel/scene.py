@@ -72,13 +72,10 @@ def region_fractions(target: Mask, roi: np.ndarray, roi_with_border: np.ndarray)
     if area == 0:
         return 0.0, 0.0
     h, w = roi.shape
-    box = target.clipped_box(w, h)
-    if box is None:
-        return 0.0, 0.0  # wholly outside the image
-    xa, ya, xb, yb = box
-    bits = target.window(xa, ya, xb, yb)
-    return (float((bits & roi[ya:yb, xa:xb]).sum()) / area,
-            float((bits & roi_with_border[ya:yb, xa:xb]).sum()) / area)
+    c = target.clipped(w, h)
+    win = (slice(c.y0, c.y0 + c.bits.shape[0]), slice(c.x0, c.x0 + c.bits.shape[1]))
+    return (float((c.bits & roi[win]).sum()) / area,
+            float((c.bits & roi_with_border[win]).sum()) / area)
 
 
 def next_scene_status(previous: SceneStatus | None, in_roi: float, in_roi_border: float, *,

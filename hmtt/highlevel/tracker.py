@@ -184,6 +184,9 @@ class HighLevelTracker:
         self._interactions: dict[int, InteractionState] = {}
         self._grouping_pairs: set[tuple[int, int]] = set()
         self._pending_splits: dict[int, HLTEvent] = {}  # target -> its splitting event, not yet confirmed
+        from scipy.stats import chi2
+
+        self._shape_gate3 = float(chi2.ppf(self.config.association.shape_confidence, 3))
 
     # ------------------------------------------------------------------ top-down pathways
     def merge_observations(self, observations, width: int, height: int) -> tuple:
@@ -618,13 +621,14 @@ class HighLevelTracker:
         inside = [hid for hid, h in sorted(self._hlts.items()) if not h.is_group
                   and (h.tracked or h.lost_frames <= memory)
                   and (float(region(h).normalised_radius2(x, y)) <= 1.0 or in_gate(h))]
-        if len(inside) != 1:
-            return None
-        for g in self._hlts.values():
-            if (g.is_group and inside[0] not in g.members and g.box.x <= x <= g.box.x + g.box.w
-                    and g.box.y <= y <= g.box.y + g.box.h):
-                return None  # inside another group's area: ambiguous
+        if len(inside) != 1 or self._in_foreign_group(inside[0], x, y):
+            return None  # none, several, or inside another group's area: ambiguous
         return inside[0]
+
+    def _in_foreign_group(self, hid: int, x: float, y: float) -> bool:
+        """Whether a group tracker that ``hid`` is not a member of holds the point in its box."""
+        return any(g.is_group and hid not in g.members and g.box.x <= x <= g.box.x + g.box.w
+                   and g.box.y <= y <= g.box.y + g.box.h for g in self._hlts.values())
 
     def _covered_target(self, under: list[int]) -> int | None:
         """The one single target under the new LLT's blob (its predicted ellipse covered for
@@ -636,13 +640,8 @@ class HighLevelTracker:
         if len(under) != 1:
             return None
         h = self._hlts[under[0]]
-        if h.is_group or h.observed:
+        if h.is_group or h.observed or self._in_foreign_group(h.hlt_id, h.ellipse.cx, h.ellipse.cy):
             return None
-        x, y = h.ellipse.cx, h.ellipse.cy
-        for g in self._hlts.values():
-            if (g.is_group and h.hlt_id not in g.members and g.box.x <= x <= g.box.x + g.box.w
-                    and g.box.y <= y <= g.box.y + g.box.h):
-                return None
         return h.hlt_id
 
     def _apart(self, t, h: _HLT) -> bool:
@@ -725,15 +724,13 @@ class HighLevelTracker:
         covariance also holds the variance of the HLT's own observed axes over its last
         frames — a tracker that followed fragments of varying size (camouflage, noise)
         knows its shape only that well."""
-        from scipy.stats import chi2
-
         S = t.covariance[np.ix_([4, 6, 8], [4, 6, 8])] + np.diag([16.0, 16.0, 0.04])
         if len(h.area_ellipses) >= 3:
             axes = np.array([(e.major, e.minor) for e in h.area_ellipses])
             S = S + np.diag([*axes.var(axis=0), 0.0])
-        gate3 = chi2.ppf(self.config.association.shape_confidence, 3)
         return bool(shape_distance2((h.ellipse.major, h.ellipse.minor, h.ellipse.angle),
-                                    (t.ellipse.major, t.ellipse.minor, t.ellipse.angle), S) < gate3)
+                                    (t.ellipse.major, t.ellipse.minor, t.ellipse.angle), S)
+                    < self._shape_gate3)
 
     def _reveal_group(self, parent_id: int, split: _HLT, image, foreground,
                       events: list[HLTEvent]) -> None:

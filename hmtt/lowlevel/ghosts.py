@@ -87,10 +87,7 @@ class GhostMonitor:
 def _mean_under(values: np.ndarray, mask) -> float:
     """Mean of an (H, W) image over a :class:`~hmtt.geometry.Mask`'s pixels inside the
     image (1.0 if none)."""
-    h, w = values.shape
-    box = mask.clipped_box(w, h)
-    if box is None:
+    c = mask.clipped(values.shape[1], values.shape[0])
+    if not c.bits.any():
         return 1.0
-    x0, y0, x1, y1 = box
-    bits = mask.window(x0, y0, x1, y1)
-    return float(values[y0:y1, x0:x1][bits].mean()) if bits.any() else 1.0
+    return float(values[c.y0:c.y0 + c.bits.shape[0], c.x0:c.x0 + c.bits.shape[1]][c.bits].mean())

@@ -144,3 +144,13 @@ def test_mask_never_freezes_the_callers_array():
     m = Mask(0, 0, full)
     full[1, 1] = True  # still writeable
     assert m.bits.flags.writeable is False
+
+
+def test_mask_window_and_clipped_cut_at_the_image_border():
+    m = Mask(-2, 1, np.ones((3, 4), bool))  # columns -2..1, rows 1..3
+    win = m.window(0, 0, 3, 3)  # 3x3 window: columns 0..1 of rows 1..2 are set
+    np.testing.assert_array_equal(win, [[0, 0, 0], [1, 1, 0], [1, 1, 0]])
+    c = m.clipped(10, 3)  # the part inside a 10x3 image: columns 0..1, rows 1..2
+    assert (c.x0, c.y0, c.bits.shape, c.area) == (0, 1, (2, 2), 4)
+    assert m.clipped(10, 3).to_full(10, 3).sum() == m.to_full(10, 3).sum()
+    assert Mask(20, 20, np.ones((2, 2), bool)).clipped(10, 10).area == 0

@@ -256,3 +256,14 @@ def test_a_person_standing_still_is_not_a_ghost():
 def test_ghost_parameters_are_checked(field, value):
     with pytest.raises(ValueError, match=field):
         LowLevelConfig(**{field: value})
+
+
+def test_the_models_mean_image_is_the_rounded_mean_and_follows_absorption():
+    with_square = _flat()
+    with_square[20:40, 30:40] = RED
+    det = _fitted(with_square)
+    img = det.model.mean_image
+    assert img.dtype == np.uint8 and not img.flags.writeable
+    np.testing.assert_array_equal(img, np.clip(det.model.mean + 0.5, 0, 255).astype(np.uint8))
+    det.absorb(_square_mask(), _flat())
+    np.testing.assert_array_equal(det.model.mean_image[25, 35], GREY)
