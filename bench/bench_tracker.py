@@ -108,7 +108,7 @@ def _table_6_4(gt, result, per_target):
     return out
 
 
-def quality(scenarios, seeds, as_json: bool) -> int:
+def quality(scenarios, seeds, as_json: bool, config=None) -> int:
     from hmtt.datasets import synth
     from hmtt.evaluate import score
     from hmtt.evaluate.config import EvalConfig
@@ -118,7 +118,7 @@ def quality(scenarios, seeds, as_json: bool) -> int:
     for name in scenarios:
         for seed in seeds:
             scene = synth.generate(name, seed=seed)
-            out = run_hmtt(scene, quiet=True)
+            out = run_hmtt(scene, quiet=True, config=config)
             gt = scene.ground_truth()
             d = score(gt, with_low_level(out.result, out.low_level), EvalConfig()).to_json_dict()
             tr = d["trajectory"]
@@ -167,11 +167,14 @@ def main(argv=None) -> int:
                    help="speed: runs per scenario, the fastest counts (default 3)")
     p.add_argument("--wall", action="store_true",
                    help="speed: wall-clock time instead of the process's CPU time")
+    p.add_argument("--config", default=None,
+                   help="a pipeline TOML ([detection], [lowlevel], [highlevel]) instead of the defaults")
     a = p.parse_args(argv)
     if a.repeat < 1:
         p.error("--repeat must be >= 1")
     if a.quality:
-        return quality(a.scenarios.split(","), [int(v) for v in a.seeds.split(",")], a.json)
+        return quality(a.scenarios.split(","), [int(v) for v in a.seeds.split(",")], a.json,
+                       a.config)
     from hmtt.datasets import synth
     import cv2
 
@@ -186,7 +189,8 @@ def main(argv=None) -> int:
         seq = _Frames(scene, a.frames)
         render = time.perf_counter() - t
         clock = time.perf_counter if a.wall else time.process_time
-        runs = [run_hmtt(seq, quiet=True, clock=clock) for _ in range(max(a.repeat, 1))]
+        runs = [run_hmtt(seq, quiet=True, clock=clock, config=a.config)
+                for _ in range(max(a.repeat, 1))]
         out = min(runs, key=lambda o: sum(o.summary["stage_seconds"].values()))
         s = out.summary
         st = s["stage_seconds"]

@@ -1,6 +1,6 @@
 """Scenario tests of the full hierarchical tracker (issue 4) on synthetic scenes with exact
 ground truth, with tolerance bands. Kept short (one seed, truncated scenes); the full
-figures over seeds come from ``bench/bench_hlt_quality.py`` (docs/tracking.md)."""
+figures over seeds come from ``bench/bench_tracker.py --quality`` (docs/tracking.md)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from hmtt.evaluate.config import EvalConfig
 from hmtt.pipeline import run_hmtt, with_low_level
 
 
-def _run(scenario, n_frames):
+def _run(scenario, n_frames, config=None):
     scene = synth.generate(scenario, seed=0, n_frames=n_frames)
-    out = run_hmtt(scene, quiet=True)
+    out = run_hmtt(scene, quiet=True, config=config)
     s = score(scene.ground_truth(), with_low_level(out.result, out.low_level), EvalConfig())
     per = {p["target"]: p for p in s.to_json_dict()["trajectory"]["per_target"]}
     return out, s.to_json_dict(), per
@@ -55,6 +55,37 @@ def test_groups_group_tracker_and_grouped_events_near_the_ground_truth(groups):
     assert groups_out and abs(min(r.frame for r in groups_out) - 132) <= 5
     exiting = [e for e in evs if e.kind == EventKind.EXITING and e.targets == (per[6]["result_ids"][0],)]
     assert exiting and abs(exiting[0].frame - 26) <= 3  # ground truth: exiting 26-35
+
+
+def _abt_centre_error(out, target_id, hlt):
+    """Mean centre distance (px) between an HLT's ABT records and a target's ground truth."""
+    import numpy as np
+
+    scene = synth.generate("groups", seed=0, n_frames=160)
+    d = []
+    for r in out.result.records:
+        if r.kind != Kind.SINGLE or r.target_id != hlt or dict(r.attributes).get("mode") != "abt":
+            continue
+        g = scene.geometry(r.frame).get(target_id)  # the person's exact ellipse
+        if g is not None:
+            d.append(np.hypot(r.ellipse.cx - g.ellipse.cx, r.ellipse.cy - g.ellipse.cy))
+    return float(np.mean(d)), len(d)
+
+
+def test_shadow_coherence_keeps_dark_trousers_in_the_abt_region(groups, tmp_path):
+    # person 2's brown trousers over the grey floor pass eq. 5.13's shadow rule: its region
+    # is its torso and its ABT centre sits ~8 px above the truth. With the shadow-coherence
+    # test (docs/detection.md) the legs are foreground and the error falls to ~2 px
+    # (measured 8.0 and 2.3 px over 40 and 37 ABT frames of this excerpt)
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[detection]\nshadow_coherence_z = 3.0\n")
+    on, d_on, per_on = _run("groups", 160, cfg)
+    out, _, per = groups
+    off_err, n_off = _abt_centre_error(out, 2, per[2]["result_ids"][0])
+    on_err, n_on = _abt_centre_error(on, 2, per_on[2]["result_ids"][0])
+    assert n_off >= 15 and n_on >= 15
+    assert off_err > 6.0 and on_err < 3.0, (off_err, on_err)
+    assert len(per_on[2]["result_ids"]) == 1 and per_on[2]["permanently_broken"] == 0
 
 
 def test_groups_people_who_entered_together_are_revealed_as_a_group_when_they_split():

@@ -63,7 +63,10 @@ class Thresholds:
 
     ``alpha_low`` (τ_α1 < 0) and ``alpha_high`` (τ_α2 > 0) bound the normalised brightness
     distortion of background, ``beta`` (τ_β > 0) its normalised chromaticity distortion;
-    ``dark`` (τ_D) and ``light`` (τ_L) are used beyond the sensor range.
+    ``dark`` (τ_D) and ``light`` (τ_L) are used beyond the sensor range. ``beta_mean`` and
+    ``beta_std`` are the mean and standard deviation of β̂ over the same background samples
+    (the shadow-coherence test of :mod:`hmtt.detection.segmentation` compares with them;
+    0 leaves that test off).
     """
 
     alpha_low: float
@@ -71,6 +74,8 @@ class Thresholds:
     beta: float
     dark: float
     light: float
+    beta_mean: float = 0.0
+    beta_std: float = 0.0
 
     def __post_init__(self) -> None:
         if not (self.alpha_low < 0 < self.alpha_high and self.beta > 0):
@@ -78,6 +83,9 @@ class Thresholds:
                              f"Got {self.alpha_low}, {self.alpha_high}, {self.beta}.")
         if not (self.dark < 0 < self.light):
             raise ValueError(f"Thresholds need dark < 0 < light. Got {self.dark}, {self.light}.")
+        if not (self.beta_mean >= 0 and self.beta_std >= 0):
+            raise ValueError("Thresholds need beta_mean >= 0 and beta_std >= 0. "
+                             f"Got {self.beta_mean}, {self.beta_std}.")
 
 
 def check_image(image: np.ndarray, shape: tuple[int, int] | None = None, *,
@@ -349,7 +357,7 @@ class BackgroundModel:
         if th is None:
             self.beta2_max = self.alpha_low = self.alpha_high = None
             self.alpha_dark = self.alpha_light = self.intensity_tau = None
-            self.alpha_shadow_min = None
+            self.alpha_shadow_min = self.inv_b = None
             return
         a = self.a
         # β̂ > τ_β  ⇔  β² > (τ_β b)²;  α̂ < τ  ⇔  α < 1 + τ a   (eqs. 5.9–5.10, precomputed)
@@ -359,6 +367,7 @@ class BackgroundModel:
         self.alpha_dark = np.where(bcm, 1.0 + th.dark * a, -inf).astype(np.float32)
         self.alpha_light = np.where(bcm, 1.0 + th.light * a, inf).astype(np.float32)
         self.alpha_shadow_min = np.where(bcm, cfg.shadow_min_brightness, -inf).astype(np.float32)
+        self.inv_b = np.where(bcm, 1.0 / self.b, 0.0).astype(np.float32)  # β̂ = β / b
         tau_i = np.maximum(cfg.kappa_intensity * self.intensity_std, cfg.intensity_epsilon)  # eq. 5.12
         self.intensity_tau = np.where(bim, tau_i, inf).astype(np.float32)
 
@@ -375,7 +384,8 @@ class BackgroundModel:
         if self.thresholds is not None:
             t = self.thresholds
             out.update(tau_alpha_low=t.alpha_low, tau_alpha_high=t.alpha_high, tau_beta=t.beta,
-                       tau_dark=t.dark, tau_light=t.light)
+                       tau_dark=t.dark, tau_light=t.light, beta_hat_mean=t.beta_mean,
+                       beta_hat_std=t.beta_std)
         return out
 
 
@@ -449,14 +459,17 @@ def estimate_thresholds(model: BackgroundModel, frames: Iterable[np.ndarray],
     r = cfg.detection_rate
     if av.size == 0:
         lo, hi, tb = -cfg.threshold_min, cfg.threshold_min, cfg.threshold_min
+        bm = bs = 0.0
     else:
         lo, hi = np.quantile(av, [(1.0 - r) / 2.0, (1.0 + r) / 2.0])
         tb = float(np.quantile(bv, r))
+        bm, bs = float(bv.mean(dtype=np.float64)), float(bv.std(dtype=np.float64))
     lo = min(float(lo), -cfg.threshold_min, -1e-6)
     hi = max(float(hi), cfg.threshold_min, 1e-6)
     tb = max(float(tb), cfg.threshold_min, 1e-6)
     return Thresholds(alpha_low=lo, alpha_high=hi, beta=tb,
-                      dark=cfg.kappa_dark * lo, light=cfg.kappa_light * hi)  # eq. 5.11
+                      dark=cfg.kappa_dark * lo, light=cfg.kappa_light * hi,  # eq. 5.11
+                      beta_mean=bm, beta_std=bs)
 
 
 # --------------------------------------------------------------------------- updating

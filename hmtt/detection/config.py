@@ -43,6 +43,8 @@ class DetectionConfig:
     intensity_epsilon: float = 10.0  # ε of eq. 5.12, grey levels (default)
 
     shadow_min_brightness: float = 0.3  # α below which a darker pixel is foreground, not shadow (Horprasert et al. 1999's τ_αlo; 0 = eq. 5.13 as printed; default)
+    shadow_coherence_z: float = 0.0  # S pixels whose window's mean β̂ exceeds the background's by this many standard errors are foreground (extension, §7.2; default 0 = off, eq. 5.13 as printed; 3 recommended for dark clothes)
+    shadow_coherence_window: int = 9  # side of that window, pixels, odd (default)
 
     # --- unmodelled pixels, Algorithm 4 footnote
     frame_diff_threshold: float = 20.0  # |I_t − I_{t−1}| (intensity) above which an unmodelled pixel moves (default)
@@ -82,6 +84,10 @@ class DetectionConfig:
                f"intensity_epsilon must be >= 0. Got {self.intensity_epsilon}.")
         _check(0.0 <= self.shadow_min_brightness < 1.0,
                f"shadow_min_brightness must be in [0, 1). Got {self.shadow_min_brightness}.")
+        _check(self.shadow_coherence_z >= 0,
+               f"shadow_coherence_z must be >= 0. Got {self.shadow_coherence_z}.")
+        _check(self.shadow_coherence_window >= 1 and self.shadow_coherence_window % 2 == 1,
+               f"shadow_coherence_window must be an odd integer >= 1. Got {self.shadow_coherence_window}.")
         _check(self.frame_diff_threshold > 0,
                f"frame_diff_threshold must be > 0. Got {self.frame_diff_threshold}.")
         _check(self.update_window >= 0, f"update_window must be >= 0. Got {self.update_window}.")

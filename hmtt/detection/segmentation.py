@@ -15,6 +15,15 @@ Every pixel gets one :class:`PixelClass`:
   ``UNMODELLED_MOVING`` if the intensity changed by more than a threshold, else
   ``UNMODELLED``.
 
+Shadow coherence (an extension; the thesis names shadow and camouflage errors among its
+open problems, §7.2): a cast shadow only scales the light, so the chromaticity distortion
+β̂ of its pixels follows the background's own noise. Dark clothes over a lighter floor of
+similar hue pass the per-pixel shadow rule too, but their β̂ runs higher, pixel after
+pixel. An ``S`` pixel becomes ``FGC`` when the mean β̂ of the ``n`` ``S`` pixels in the
+``shadow_coherence_window`` around it exceeds the background's mean β̂ (measured with the
+thresholds, §5.3.1.1) by ``shadow_coherence_z`` standard errors, ``μ + z σ / √n``. A
+lone pixel (``n = 1``) thus needs β̂ above ``μ + z σ``, about τ_β: the per-pixel rule.
+
 The fused foreground mask is ``FGC ∪ DF ∪ LF ∪ FGI ∪ UNMODELLED_MOVING``; shadows and
 highlights are not foreground. All comparisons are against per-pixel constants the
 :class:`~hmtt.detection.background.BackgroundModel` precomputed (no square roots, no
@@ -175,10 +184,41 @@ def _segment(image: np.ndarray, model: BackgroundModel, previous_intensity: np.n
     for r0 in range(0, h, step):  # row tiles (a few dozen per frame), not a loop over pixels
         _segment_rows(slice(r0, min(r0 + step, h)), img, model, ws, intensity, cls,
                       previous_intensity, diff_threshold)
+    _coherent_shadows(cls, model, ws)
     lut = _FG_SHADOW_LUT if shadows_are_foreground else _FG_LUT
     fg = cv2.LUT(cls, lut.view(np.uint8)).view(bool)  # the table lookup lut[cls], fast
     seg = Segmentation(_readonly(cls), _readonly(fg))
     return seg, _Internals(ws.planes, ws.alpha, ws.beta2, intensity)
+
+
+def _coherent_shadows(cls: np.ndarray, model: BackgroundModel, ws: Workspace) -> None:
+    """Shadow coherence (module docstring): ``S`` pixels whose window's mean β̂ is too high
+    for a cast shadow become ``FGC``, in place. Uses ``ws.beta2`` of the whole frame."""
+    cfg, th = model.cfg, model.thresholds
+    if cfg.shadow_coherence_z <= 0 or th.beta_std <= 0:
+        return
+    s = ws.b1
+    np.equal(cls, np.uint8(PixelClass.S), out=s)
+    if not s.any():
+        return
+    k = (cfg.shadow_coherence_window, cfg.shadow_coherence_window)
+    bh = ws.tmp
+    np.maximum(ws.beta2, 0.0, out=bh)  # β² = ‖u‖² − α²D can round below 0
+    np.sqrt(bh, out=bh)
+    bh *= model.inv_b  # β̂ = β / b
+    np.multiply(bh, s, out=bh)
+    num = cv2.boxFilter(bh, -1, k, normalize=False, borderType=cv2.BORDER_CONSTANT)
+    den = cv2.boxFilter(s.view(np.uint8), cv2.CV_32F, k, normalize=False,
+                        borderType=cv2.BORDER_CONSTANT)  # n, the S pixels of the window
+    # mean of n samples > μ + z σ / √n   ⇔   Σ β̂ > n μ + z σ √n
+    lim = ws.tmp2
+    np.sqrt(den, out=lim)
+    lim *= np.float32(cfg.shadow_coherence_z * th.beta_std)
+    den *= np.float32(th.beta_mean)
+    lim += den
+    np.greater(num, lim, out=ws.b2)
+    ws.b2 &= s
+    np.copyto(cls, np.uint8(PixelClass.FGC), where=ws.b2)
 
 
 def _segment_rows(sl: slice, img: np.ndarray, model: BackgroundModel, ws: Workspace,

@@ -661,6 +661,10 @@ class HighLevelTracker:
         hh, ww = self._roi.shape
         if mask.area and _cut_by_border(mask.bounding_box(), ww, hh):
             in_roi, in_border = min(in_roi, _CUT_SHARE), min(in_border, _CUT_SHARE)
+        bb = ellipse.bounding_box()
+        if bb.x >= 0 and bb.y >= 0 and bb.x + bb.w <= ww and bb.y + bb.h <= hh:
+            return in_roi, in_border  # wholly in the image (a thin ellipse rasterises to
+            # fewer pixels than its area: the share below would call it out of the image)
         clipped = ellipse.to_mask(ww, hh).area
         total = max(float(ellipse.area), 1.0)
         share = min(clipped / total, 1.0) if clipped > 0 else 0.0

@@ -138,6 +138,39 @@ def test_shadow_lower_bound_can_be_turned_off():
     assert segment(img, m).class_map[0, 0] == PixelClass.FGC
 
 
+def test_shadow_coherence_turns_dark_clothes_into_foreground():
+    # a 12×12 grey-100 model (σ 2, a 0.02, b 1); background β̂ mean 1, SD 0.5; z = 3 over
+    # 3×3 windows. Every test pixel has mean 80: α = 0.8, α̂ = −10 < τ_α1, so eq. 5.13 says S.
+    from dataclasses import replace
+
+    n = 12
+    cfg = DetectionConfig(shadow_coherence_z=3.0, shadow_coherence_window=3)
+    th = replace(TH, beta_mean=1.0, beta_std=0.5)
+    kind = np.full((n, n), ModelKind.BCM, np.uint8)
+    model = BackgroundModel(kind, np.full((n, n, 3), 100.0, np.float32),
+                            np.full((n, n, 3), 2.0, np.float32), np.full((n, n), 0.02, np.float32),
+                            np.ones((n, n), np.float32), np.full((n, n), 250.0, np.float32),
+                            np.full((n, n), 2.0, np.float32), cfg, th)
+    img = np.full((n, n, 3), 100, np.uint8)
+    img[1:4, 1:4] = (80, 83, 77)  # β = sqrt(1.5² + 1.5²) = 2.12 < τ_β = 4: a dark-clothes patch
+    img[8, 2] = (80, 83, 77)  # the same, alone
+    img[1:4, 7:10] = (80, 81, 79)  # β = sqrt(0.5² + 0.5²) = 0.71: a cast shadow's noise
+    img[7:10, 7:10] = (80, 80, 80)  # β = 0
+    cm = segment(img, model).class_map
+    # the patch: the centre's window holds n = 9 S pixels, mean 2.12 > 1 + 3·0.5/√9 = 1.5;
+    # a corner's holds 4, 2.12 > 1 + 3·0.5/√4 = 1.75: all foreground
+    assert (cm[1:4, 1:4] == PixelClass.FGC).all()
+    # alone (n = 1): 2.12 < 1 + 3·0.5 = 2.5, the per-pixel rule's verdict stands
+    assert cm[8, 2] == PixelClass.S
+    assert (cm[1:4, 7:10] == PixelClass.S).all() and (cm[7:10, 7:10] == PixelClass.S).all()
+    off = BackgroundModel(model.kind, model.mean, model.std, model.a, model.b,
+                          model.intensity_mean, model.intensity_std,
+                          replace(cfg, shadow_coherence_z=0.0), th)
+    assert (segment(img, off).class_map[1:4, 1:4] == PixelClass.S).all()  # eq. 5.13 as printed
+    with pytest.raises(ValueError, match="shadow_coherence_window"):
+        DetectionConfig(shadow_coherence_window=4)
+
+
 def test_unmodelled_pixels_use_frame_differencing():
     model = _model()
     prev = np.full((1, 9, 3), 50, np.uint8)
@@ -186,9 +219,22 @@ def test_thresholds_match_the_detection_rate_on_fresh_background():
 
     cfg = DetectionConfig(threshold_min=0.0, detection_rate=0.99)
     model = train_background([frame() for _ in range(50)], cfg)
-    th = estimate_thresholds(model, [frame() for _ in range(20)])
+    window = [frame() for _ in range(20)]
+    th = estimate_thresholds(model, window)
     assert th.dark == pytest.approx(cfg.kappa_dark * th.alpha_low)  # eq. 5.11
     assert th.light == pytest.approx(cfg.kappa_light * th.alpha_high)
+    # β̂'s mean and SD over the window's samples inside eq. 5.2's band (the ones kept as
+    # background; noise beyond 2.5 σ is left out like a person would be)
+    band = np.maximum(cfg.motion_kappa * model.std, cfg.motion_epsilon)
+    bh = np.concatenate([model.normalised_distortions(f)[1][
+        (np.abs(f.astype(np.float32) - model.mean) < band).all(axis=2)] for f in window])
+    assert th.beta_mean == pytest.approx(bh.mean(), rel=1e-4)
+    assert th.beta_std == pytest.approx(bh.std(), rel=1e-4)
+    # white noise leaves β 2 degrees of freedom (3 channels less the brightness axis), so
+    # β/b, b = RMS β, is about Rayleigh: mean sqrt(π)/2 = 0.886, SD sqrt(1 − π/4) = 0.463
+    # (measured 0.931 and 0.47: b comes from the training frames' own mean)
+    assert th.beta_mean == pytest.approx(np.sqrt(np.pi) / 2, abs=0.06)
+    assert th.beta_std == pytest.approx(np.sqrt(1 - np.pi / 4), abs=0.04)
     model = model.with_thresholds(th)
     bg = np.mean([segment(frame(), model).class_map == PixelClass.BGC for _ in range(10)])
     # α̂ outside [τ_α1, τ_α2] (1 %) or β̂ > τ_β (1 %): between 97 % and 99.5 % stay BgC

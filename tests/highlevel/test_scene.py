@@ -48,3 +48,20 @@ def test_occlusion_inference_and_hysteresis():
     assert occlusion_status(True, 0.0, 0.3, 0.1, 0.05, can_update=False, cfg=cfg)
     assert occlusion_status(True, 0.3, 0.1, 0.1, 0.05, can_update=True, cfg=cfg)
     assert not occlusion_status(True, 0.0, 0.1, 0.1, 0.05, can_update=True, cfg=cfg)
+
+
+def test_thin_ellipse_inside_the_image_is_not_exiting():
+    # a far person, 34 x 6 px: its rasterised pixels fall ~5 % short of π·a·b, which read as
+    # "sticks out of the image" and fired a spurious exiting event (CAVIAR frame 147)
+    from hmtt.geometry import Ellipse
+    from hmtt.highlevel.tracker import HighLevelTracker
+
+    roi = np.ones((288, 384), bool)
+    t = HighLevelTracker(roi=roi)
+    e = Ellipse(203.443, 102.811, 34.109, 6.820, 1.5789)  # HLT 2 there
+    m = e.to_mask(384, 288)
+    assert m.area < 0.97 * e.area  # the discretisation shortfall the old rule tripped on
+    assert t._fractions(e, m) == (1.0, 1.0)
+    # an ellipse half out of the image still counts as partly outside
+    out = Ellipse(2.0, 100.0, 34.0, 6.0, 0.0)
+    assert t._fractions(out, out.to_mask(384, 288))[1] < 0.7
