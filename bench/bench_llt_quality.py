@@ -117,7 +117,7 @@ def synthetic(scenario: str, seed: int = 0, config=None) -> dict:
             "gt_people": len(gt.target_ids())}
 
 
-def real(name: str, spec: str, gt_path: str | None, regions: str | None) -> dict:
+def real(name: str, spec: str, gt_path: str | None, regions: str | None, config=None) -> dict:
     from hmtt.annotations import Annotation, Kind, Source, TargetRecord
     from hmtt.datasets import open_sequence
     from hmtt.datasets.formats import load_annotation
@@ -130,7 +130,7 @@ def real(name: str, spec: str, gt_path: str | None, regions: str | None) -> dict
     reg = load_regions(regions) if regions else None
     records, created = [], set()
     t0 = time.perf_counter()
-    for step in track_sequence(seq, regions=reg):
+    for step in track_sequence(seq, config, regions=reg):
         created.update(step.tracks.created)
         for t in step.tracks.confirmed:
             records.append(TargetRecord(frame=step.frame.number, target_id=t.track_id,
@@ -161,7 +161,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--seeds", default="0",
                     help="seeds of the synthetic scenes, comma-separated (default 0: the figures of issue 3)")
+    ap.add_argument("--config", default=None,
+                    help="a TOML with [detection] and [lowlevel] tables instead of the defaults")
     a = ap.parse_args(argv)
+    config = None
+    if a.config:
+        from hmtt.config import load_config
+        from hmtt.lowlevel.pipeline import MotionTrackingConfig
+
+        config = load_config(MotionTrackingConfig, a.config)
     try:
         seeds = [int(v) for v in a.seeds.split(",")]
     except ValueError:
@@ -171,7 +179,7 @@ def main(argv=None) -> int:
     if a.synthetic or both:
         for sc in ("conditions", "groups", "pf-crossing"):
             for seed in seeds:
-                out["synthetic"].append(synthetic(sc, seed))
+                out["synthetic"].append(synthetic(sc, seed, config))
                 if not a.json:
                     print(json.dumps(out["synthetic"][-1]), flush=True)
     if a.real or both:
@@ -179,12 +187,13 @@ def main(argv=None) -> int:
         if cav.is_dir():
             out["real"].append(real("caviar_EnterExitCrossingPaths1front", str(cav),
                                     str(cav / "feecp1gt.xml"),
-                                    str(ROOT / "datasets/regions/caviar_EnterExitCrossingPaths1front.toml")))
+                                    str(ROOT / "datasets/regions/caviar_EnterExitCrossingPaths1front.toml"),
+                                    config))
             if not a.json:
                 print(json.dumps(out["real"][-1]), flush=True)
         tud = DATA / "tud_campus"
         if tud.is_dir():
-            out["real"].append(real("tud_campus", str(tud), None, None))
+            out["real"].append(real("tud_campus", str(tud), None, None, config))
             if not a.json:
                 print(json.dumps(out["real"][-1]), flush=True)
     if a.json:
