@@ -273,7 +273,8 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
         td = clock()
         hr = hlt.update(frame.image, frame.number, lr, foreground=d.foreground,
                         background=det.model.mean_image)
-        ghosts.step(det, frame.image, d, lr, llt)  # from the next frame on (§5.5 top-down)
+        handed = ghosts.step(det, frame.image, d, lr, llt)  # from the next frame on (§5.5 top-down)
+        gone = hlt.hand_back(handed) if handed else ()
         stage["detection"] += tb - ta
         stage["lowlevel"] += td - tc
         stage["highlevel"] += (tc - tb) + (clock() - td)
@@ -299,7 +300,7 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
                                             attributes=attrs(a)))
         for single, gid, first in hr.regrouped:
             _regroup(records, single, gid, first, frame.number)
-        for e in hr.events:
+        for e in (*hr.events, *gone):
             events.append(Event(e.kind, e.frame, e.targets, e.partners, e.group, e.end_frame))
         for t in lr.confirmed:
             llt_records.append(_llt_record(frame.number, t))

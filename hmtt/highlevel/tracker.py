@@ -727,14 +727,21 @@ class HighLevelTracker:
         the observation noise, at the χ²₃ quantile ``shape_confidence``. Extension: the
         covariance also holds the variance of the HLT's own observed axes over its last
         frames — a tracker that followed fragments of varying size (camouflage, noise)
-        knows its shape only that well."""
+        knows its shape only that well — and the gate also passes against its typical
+        (median-area) observed shape of those frames, as an HLT lost while being occluded
+        keeps the shrunken ellipse of its last observations."""
         S = t.covariance[np.ix_([4, 6, 8], [4, 6, 8])] + np.diag([16.0, 16.0, 0.04])
+        obs = (t.ellipse.major, t.ellipse.minor, t.ellipse.angle)
+        shapes = [(h.ellipse.major, h.ellipse.minor, h.ellipse.angle)]
         if len(h.area_ellipses) >= 3:
             axes = np.array([(e.major, e.minor) for e in h.area_ellipses])
             S = S + np.diag([*axes.var(axis=0), 0.0])
-        return bool(shape_distance2((h.ellipse.major, h.ellipse.minor, h.ellipse.angle),
-                                    (t.ellipse.major, t.ellipse.minor, t.ellipse.angle), S)
-                    < self._shape_gate3)
+            # its typical observed shape too (the median-area one of those frames): a
+            # target lost while being occluded keeps the shrunken ellipse of its last frames
+            k = int(np.argsort(axes[:, 0] * axes[:, 1])[len(axes) // 2])
+            e = h.area_ellipses[k]
+            shapes.append((e.major, e.minor, e.angle))
+        return any(shape_distance2(sh, obs, S) < self._shape_gate3 for sh in shapes)
 
     def _reveal_group(self, parent_id: int, split: _HLT, image, foreground,
                       events: list[HLTEvent]) -> None:
@@ -1029,6 +1036,26 @@ class HighLevelTracker:
         ``last``) with all its members ever (Table 6.5)."""
         return HLTEvent(EventKind.GROUP, g.created, tuple(sorted(g.members_ever)), (),
                         g.hlt_id, end_frame=max(last, g.created))
+
+    def hand_back(self, llt_ids) -> tuple[HLTEvent, ...]:
+        """The LLTs ``llt_ids`` were ghosts handed back to the background this frame
+        (:class:`~hmtt.lowlevel.ghosts.GhostMonitor`; §5.5's "incorporation of motionless
+        objects into the background"): a single HLT that followed nothing but them was
+        tracking the ghost, not a person, and is removed with them rather than left to an
+        ABT that would latch onto the next person passing by. An HLT with other LLTs, and
+        group trackers, only lose those LLTs. Returns the ``removed`` events."""
+        gone = set(llt_ids)
+        events = []
+        for lid in sorted(gone):
+            hid = self._llt_owner.pop(lid, None)
+            h = self._hlts.get(hid) if hid is not None else None
+            if h is None:
+                continue
+            h.llts.discard(lid)
+            if not h.is_group and not h.llts:
+                events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
+                self._drop(hid)
+        return tuple(events)
 
     def finish(self) -> tuple[HLTEvent, ...]:
         """Events still open at the end of the sequence: the splitting events not yet
