@@ -72,13 +72,17 @@ def _abt_centre_error(out, target_id, hlt):
     return float(np.mean(d)), len(d)
 
 
-def test_shadow_coherence_keeps_dark_trousers_in_the_abt_region(groups, tmp_path):
+def test_shadow_coherence_keeps_dark_trousers_in_the_abt_region(groups):
     # person 2's brown trousers over the grey floor pass eq. 5.13's shadow rule: its region
     # is its torso and its ABT centre sits ~8 px above the truth. With the shadow-coherence
     # test (docs/detection.md) the legs are foreground and the error falls to ~2 px
     # (measured 8.0 and 2.3 px over 40 and 37 ABT frames of this excerpt)
-    cfg = tmp_path / "c.toml"
-    cfg.write_text("[detection]\nshadow_coherence_z = 3.0\n")
+    from pathlib import Path
+
+    from hmtt.pipeline import _load_pipeline_config
+
+    cfg = Path(__file__).resolve().parents[1] / "datasets" / "configs" / "shadow-coherence.toml"
+    assert _load_pipeline_config(cfg).detection.shadow_coherence_z == 3.0  # the shipped file
     on, d_on, per_on = _run("groups", 160, cfg)
     out, _, per = groups
     off_err, n_off = _abt_centre_error(out, 2, per[2]["result_ids"][0])
