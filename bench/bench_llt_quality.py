@@ -169,7 +169,12 @@ def main(argv=None) -> int:
         from hmtt.config import load_config
         from hmtt.lowlevel.pipeline import MotionTrackingConfig
 
-        config = load_config(MotionTrackingConfig, a.config)
+        from hmtt.errors import ConfigError
+
+        try:
+            config = load_config(MotionTrackingConfig, a.config)
+        except (ConfigError, OSError) as e:
+            ap.error(f"--config: {e}")
     try:
         seeds = [int(v) for v in a.seeds.split(",")]
     except ValueError:

@@ -172,6 +172,14 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.repeat < 1:
         p.error("--repeat must be >= 1")
+    if a.config:
+        from hmtt.errors import ConfigError
+        from hmtt.pipeline import _load_pipeline_config
+
+        try:
+            a.config = _load_pipeline_config(a.config)
+        except (ConfigError, OSError) as e:
+            p.error(f"--config: {e}")
     if a.quality:
         return quality(a.scenarios.split(","), [int(v) for v in a.seeds.split(",")], a.json,
                        a.config)

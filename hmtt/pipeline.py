@@ -278,8 +278,9 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
         stage["detection"] += tb - ta
         stage["lowlevel"] += td - tc
         stage["highlevel"] += (tc - tb) + (clock() - td)
+        left = {e.targets[0] for e in gone}  # handed back with their ghosts this frame
         for s in hr.trackers:
-            if not s.tracked:
+            if not s.tracked or s.hlt_id in left:
                 continue
             inter = s.interaction
             a = {"mode": s.mode.value, "scene": s.scene.value, "interaction": inter.name,

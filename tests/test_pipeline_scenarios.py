@@ -176,3 +176,18 @@ def test_caviar_crossing_keeps_the_identities_of_2_and_3(shared_data):
         assert per[target]["permanently_broken"] == 0 and per[target]["temporarily_broken"] == 0
     assert per[2]["result_ids"] != per[3]["result_ids"]
     assert s["IDF1"] > 0.4 and s["MOTA"] > 0.0, (s["IDF1"], s["MOTA"])
+
+
+def test_an_hlt_on_a_ghost_leaves_with_it():
+    # pf-crossing: target 1 sways in the training window, so the model holds it there; its
+    # ghost's LLT is handed back at frame 67 (docs/detection.md) and the HLT instantiated on
+    # it is removed then, with no record from that frame on
+    scene = synth.generate("pf-crossing", seed=0, n_frames=90)
+    out = run_hmtt(scene, quiet=True)
+    handed = out.summary["ghosts_handed_back"]
+    assert [f for f, _ in handed] == [67]
+    removed = [e for e in out.result.events if e.kind == EventKind.REMOVED and e.frame == 67]
+    assert len(removed) == 1
+    hid = removed[0].targets[0]
+    frames = [r.frame for r in out.result.records if r.target_id == hid and r.kind == Kind.SINGLE]
+    assert frames and max(frames) == 66

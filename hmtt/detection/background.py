@@ -65,8 +65,8 @@ class Thresholds:
     distortion of background, ``beta`` (τ_β > 0) its normalised chromaticity distortion;
     ``dark`` (τ_D) and ``light`` (τ_L) are used beyond the sensor range. ``beta_mean`` and
     ``beta_std`` are the mean and standard deviation of β̂ over the same background samples
-    (the shadow-coherence test of :mod:`hmtt.detection.segmentation` compares with them;
-    0 leaves that test off).
+    (the shadow-coherence test of :mod:`hmtt.detection.segmentation` compares with them);
+    both 0 means unknown, and segmenting with that test on then raises.
     """
 
     alpha_low: float
@@ -83,9 +83,12 @@ class Thresholds:
                              f"Got {self.alpha_low}, {self.alpha_high}, {self.beta}.")
         if not (self.dark < 0 < self.light):
             raise ValueError(f"Thresholds need dark < 0 < light. Got {self.dark}, {self.light}.")
-        if not (self.beta_mean >= 0 and self.beta_std >= 0):
-            raise ValueError("Thresholds need beta_mean >= 0 and beta_std >= 0. "
+        if not (0 <= self.beta_mean < np.inf and 0 <= self.beta_std < np.inf):
+            raise ValueError("Thresholds need finite beta_mean >= 0 and beta_std >= 0. "
                              f"Got {self.beta_mean}, {self.beta_std}.")
+        if (self.beta_mean > 0) != (self.beta_std > 0):
+            raise ValueError("Thresholds need beta_mean and beta_std both > 0 (measured) or "
+                             f"both 0 (unknown). Got {self.beta_mean}, {self.beta_std}.")
 
 
 def check_image(image: np.ndarray, shape: tuple[int, int] | None = None, *,

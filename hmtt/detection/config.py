@@ -7,6 +7,8 @@ chosen on the synthetic scenes and CAVIAR (see ``docs/detection.md``).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 __all__ = ["DetectionConfig"]
@@ -84,8 +86,8 @@ class DetectionConfig:
                f"intensity_epsilon must be >= 0. Got {self.intensity_epsilon}.")
         _check(0.0 <= self.shadow_min_brightness < 1.0,
                f"shadow_min_brightness must be in [0, 1). Got {self.shadow_min_brightness}.")
-        _check(self.shadow_coherence_z >= 0,
-               f"shadow_coherence_z must be >= 0. Got {self.shadow_coherence_z}.")
+        _check(math.isfinite(self.shadow_coherence_z) and self.shadow_coherence_z >= 0,
+               f"shadow_coherence_z must be a finite number >= 0. Got {self.shadow_coherence_z}.")
         _check(self.shadow_coherence_window >= 1 and self.shadow_coherence_window % 2 == 1,
                f"shadow_coherence_window must be an odd integer >= 1. Got {self.shadow_coherence_window}.")
         _check(self.frame_diff_threshold > 0,

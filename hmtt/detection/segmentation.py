@@ -23,6 +23,9 @@ pixel. An ``S`` pixel becomes ``FGC`` when the mean β̂ of the ``n`` ``S`` pixe
 ``shadow_coherence_window`` around it exceeds the background's mean β̂ (measured with the
 thresholds, §5.3.1.1) by ``shadow_coherence_z`` standard errors, ``μ + z σ / √n``. A
 lone pixel (``n = 1``) thus needs β̂ above ``μ + z σ``, about τ_β: the per-pixel rule.
+The standard error assumes independent pixels; neighbouring pixels' noise is not (blur,
+compression), so more true shadow windows pass the limit than z says (measured: 2.3 %
+of `conditions`' cast-shadow pixels, docs/detection.md).
 
 The fused foreground mask is ``FGC ∪ DF ∪ LF ∪ FGI ∪ UNMODELLED_MOVING``; shadows and
 highlights are not foreground. All comparisons are against per-pixel constants the
@@ -195,8 +198,13 @@ def _coherent_shadows(cls: np.ndarray, model: BackgroundModel, ws: Workspace) ->
     """Shadow coherence (module docstring): ``S`` pixels whose window's mean β̂ is too high
     for a cast shadow become ``FGC``, in place. Uses ``ws.beta2`` of the whole frame."""
     cfg, th = model.cfg, model.thresholds
-    if cfg.shadow_coherence_z <= 0 or th.beta_std <= 0:
+    if cfg.shadow_coherence_z <= 0:
         return
+    if th.beta_std <= 0:
+        raise SequenceError("shadow_coherence_z > 0 needs the background's β̂ statistics "
+                            "(Thresholds.beta_mean, beta_std), which these thresholds lack: "
+                            "estimate them with estimate_thresholds on background frames, "
+                            "or set shadow_coherence_z = 0")
     s = ws.b1
     np.equal(cls, np.uint8(PixelClass.S), out=s)
     if not s.any():

@@ -136,6 +136,7 @@ class _HLT:
     box: Box
     created: int
     llts: set[int] = field(default_factory=set)
+    origin_llt: int | None = None  # the LLT it was instantiated from
     pool: ModelPool | None = None
     members: set[int] = field(default_factory=set)
     interaction: InteractionState = field(default_factory=InteractionState)
@@ -663,11 +664,15 @@ class HighLevelTracker:
             in_roi, in_border = min(in_roi, _CUT_SHARE), min(in_border, _CUT_SHARE)
         bb = ellipse.bounding_box()
         if bb.x >= 0 and bb.y >= 0 and bb.x + bb.w <= ww and bb.y + bb.h <= hh:
-            return in_roi, in_border  # wholly in the image (a thin ellipse rasterises to
-            # fewer pixels than its area: the share below would call it out of the image)
+            return in_roi, in_border  # wholly in the image
+        # the share of its rasterised pixels inside the image, against the same raster
+        # unclipped (an integer shift keeps the pixel-centre sampling); not against π·a·b:
+        # a thin ellipse rasterises to a few % fewer pixels than its area
         clipped = ellipse.to_mask(ww, hh).area
-        total = max(float(ellipse.area), 1.0)
-        share = min(clipped / total, 1.0) if clipped > 0 else 0.0
+        dx, dy = 1 - math.floor(bb.x), 1 - math.floor(bb.y)
+        whole = Ellipse(ellipse.cx + dx, ellipse.cy + dy, ellipse.major, ellipse.minor,
+                        ellipse.angle).to_mask(math.ceil(bb.w) + 3, math.ceil(bb.h) + 3).area
+        share = min(clipped / whole, 1.0) if clipped > 0 and whole > 0 else 0.0
         if share < _INSIDE_SHARE:  # the ellipse sticks out of the image
             return in_roi * share, in_border * share
         return in_roi, in_border
@@ -676,7 +681,8 @@ class HighLevelTracker:
         hid = self._next_id
         self._next_id += 1
         box = t.blob.box if (is_group and t.blob is not None) else t.box
-        h = _HLT(hid, is_group, t.ellipse, box, self._frame, llts={t.track_id})
+        h = _HLT(hid, is_group, t.ellipse, box, self._frame, llts={t.track_id},
+                 origin_llt=t.track_id)
         h.velocity = (float(t.state[1]), float(t.state[3]))
         h.observed = True
         h.mask = h.last_mask = t.blob.mask if t.blob is not None else None
@@ -1040,10 +1046,13 @@ class HighLevelTracker:
     def hand_back(self, llt_ids) -> tuple[HLTEvent, ...]:
         """The LLTs ``llt_ids`` were ghosts handed back to the background this frame
         (:class:`~hmtt.lowlevel.ghosts.GhostMonitor`; §5.5's "incorporation of motionless
-        objects into the background"): a single HLT that followed nothing but them was
-        tracking the ghost, not a person, and is removed with them rather than left to an
-        ABT that would latch onto the next person passing by. An HLT with other LLTs, and
-        group trackers, only lose those LLTs. Returns the ``removed`` events."""
+        objects into the background"): a single HLT instantiated from one of them that
+        follows no other LLT was tracking the ghost, not a person, and is removed with
+        them rather than left to an ABT that would latch onto the next person passing by.
+        Other HLTs (one that followed a person before its LLT settled on the ghost, one
+        with other LLTs, group trackers) only lose those LLTs. Returns the ``removed``
+        events; the caller leaves this frame's records of those HLTs out, as for every
+        removal (:meth:`update` drops removed HLTs before the frame's snapshots)."""
         gone = set(llt_ids)
         events = []
         for lid in sorted(gone):
@@ -1052,7 +1061,7 @@ class HighLevelTracker:
             if h is None:
                 continue
             h.llts.discard(lid)
-            if not h.is_group and not h.llts:
+            if not h.is_group and not h.llts and h.origin_llt in gone:
                 events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
                 self._drop(hid)
         return tuple(events)

@@ -320,9 +320,10 @@ def test_missing_suite_file(tmp_path, capsys):
 def test_project_suite():
     s = load_suite(ROOT / "evaluate" / "suite.toml", shared_data="/sd")
     assert s.root == ROOT and s.reference == "hmtt" and s.compare_with == ("pf", "baseline")
-    assert [t.name for t in s.trackers] == ["hmtt", "no-bin-weighting", "no-abt-updating",
-                                            "no-motion-cues", "combined-removal", "pf",
-                                            "baseline", "llt"]
+    assert [t.name for t in s.trackers] == ["hmtt", "shadow-coherence", "no-bin-weighting",
+                                            "no-abt-updating", "no-motion-cues",
+                                            "combined-removal", "pf", "baseline", "llt"]
+    assert dict(s.trackers[1].config["detection"]) == {"shadow_coherence_z": 3.0}
     hl = {t.name: dict(t.config.get("highlevel", {})) for t in s.trackers}
     assert hl["hmtt"] == {} and hl["no-bin-weighting"] == {"bin_weighting": False}
     assert hl["no-abt-updating"] == {"abt_updating": False}

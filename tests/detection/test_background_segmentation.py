@@ -163,12 +163,66 @@ def test_shadow_coherence_turns_dark_clothes_into_foreground():
     # alone (n = 1): 2.12 < 1 + 3·0.5 = 2.5, the per-pixel rule's verdict stands
     assert cm[8, 2] == PixelClass.S
     assert (cm[1:4, 7:10] == PixelClass.S).all() and (cm[7:10, 7:10] == PixelClass.S).all()
+    assert (cm[0, :] == PixelClass.BGC).all() and (cm[4, 0:5] == PixelClass.BGC).all()  # the ring
     off = BackgroundModel(model.kind, model.mean, model.std, model.a, model.b,
                           model.intensity_mean, model.intensity_std,
                           replace(cfg, shadow_coherence_z=0.0), th)
     assert (segment(img, off).class_map[1:4, 1:4] == PixelClass.S).all()  # eq. 5.13 as printed
     with pytest.raises(ValueError, match="shadow_coherence_window"):
         DetectionConfig(shadow_coherence_window=4)
+
+
+def test_shadow_coherence_matches_a_brute_force_window_count():
+    # random dark pixels (all S by eq. 5.13) on grey, against the rule computed pixel by
+    # pixel: windows count only the S pixels inside the image (none beyond the border)
+    from dataclasses import replace
+
+    rng = np.random.default_rng(7)
+    n, k, z = 14, 5, 2.0
+    cfg = DetectionConfig(shadow_coherence_z=z, shadow_coherence_window=k)
+    th = replace(TH, beta_mean=1.0, beta_std=0.5)
+    model = BackgroundModel(np.full((n, n), ModelKind.BCM, np.uint8),
+                            np.full((n, n, 3), 100.0, np.float32),
+                            np.full((n, n, 3), 2.0, np.float32), np.full((n, n), 0.02, np.float32),
+                            np.ones((n, n), np.float32), np.full((n, n), 250.0, np.float32),
+                            np.full((n, n), 2.0, np.float32), cfg, th)
+    img = np.full((n, n, 3), 100, np.uint8)
+    dark = rng.random((n, n)) < 0.45
+    g = rng.integers(-3, 4, (n, n))
+    img[dark] = np.stack([np.full(dark.sum(), 80), 80 + g[dark], 80 - g[dark]], axis=1)
+    base = segment(img, BackgroundModel(model.kind, model.mean, model.std, model.a, model.b,
+                                        model.intensity_mean, model.intensity_std,
+                                        replace(cfg, shadow_coherence_z=0.0), th)).class_map
+    S = base == PixelClass.S
+    assert (S == dark).all()
+    bh = model.normalised_distortions(img)[1]
+    want = base.copy()
+    r = k // 2
+    for y, x in zip(*np.nonzero(S)):
+        win = (slice(max(y - r, 0), y + r + 1), slice(max(x - r, 0), x + r + 1))
+        cnt, tot = S[win].sum(), bh[win][S[win]].sum()
+        if tot > cnt * th.beta_mean + z * th.beta_std * np.sqrt(cnt):
+            want[y, x] = PixelClass.FGC
+    got = segment(img, model).class_map
+    assert 10 < (want == PixelClass.FGC).sum() < S.sum()  # some flip, not all
+    assert (got == want).all()
+
+
+def test_shadow_coherence_refuses_thresholds_without_statistics():
+    from hmtt.errors import SequenceError
+
+    m = _model()
+    on = BackgroundModel(m.kind, m.mean, m.std, m.a, m.b, m.intensity_mean, m.intensity_std,
+                         DetectionConfig(shadow_coherence_z=3.0), TH)  # TH: β̂ statistics 0
+    img = np.full((1, 9, 3), 100, np.uint8)
+    img[0, 0] = 80
+    with pytest.raises(SequenceError, match="shadow_coherence_z"):
+        segment(img, on)
+    with pytest.raises(ValueError, match="finite"):
+        DetectionConfig(shadow_coherence_z=float("inf"))
+    with pytest.raises(ValueError, match="both"):
+        Thresholds(alpha_low=-5.0, alpha_high=5.0, beta=4.0, dark=-10.0, light=10.0,
+                   beta_std=0.5)
 
 
 def test_unmodelled_pixels_use_frame_differencing():

@@ -62,6 +62,15 @@ def test_thin_ellipse_inside_the_image_is_not_exiting():
     m = e.to_mask(384, 288)
     assert m.area < 0.97 * e.area  # the discretisation shortfall the old rule tripped on
     assert t._fractions(e, m) == (1.0, 1.0)
+    # its box 1 px over the left border, 175 of its 177 raster pixels inside (98.9 %, over
+    # the 97 % of "sticks out"), 175 < 0.97 π·a·b: inside too
+    edge = Ellipse(2.4, 102.811, 34.109, 6.820, 1.5789)
+    shifted = Ellipse(12.4, 102.811, 34.109, 6.820, 1.5789)  # 10 px right: same sampling
+    assert edge.bounding_box().x < 0
+    assert (edge.to_mask(384, 288).area, shifted.to_mask(384, 288).area) == (175, 177)
+    assert 175 < 0.97 * edge.area
+    silhouette = Mask(3, 90, np.ones((20, 4), bool))  # not touching the border itself
+    assert t._fractions(edge, silhouette) == (1.0, 1.0)
     # an ellipse half out of the image still counts as partly outside
     out = Ellipse(2.0, 100.0, 34.0, 6.0, 0.0)
     assert t._fractions(out, out.to_mask(384, 288))[1] < 0.7

@@ -300,30 +300,33 @@ def test_a_flickering_group_observation_reports_no_split_and_a_lasting_one_is_da
 
 
 def test_an_hlt_that_followed_only_a_handed_back_ghost_is_removed():
-    # HLT 1 follows LLT 7 only, HLT 2 LLTs 8 and 9, group 3 LLT 10: LLTs 7, 8 and 10 are
-    # ghosts handed back to the background (GhostMonitor)
+    # HLT 1 was instantiated from LLT 7 and follows it only; HLT 2 follows LLTs 8 and 9;
+    # group 3 LLT 10; HLT 4 follows LLT 11 but was instantiated from LLT 5 (it followed a
+    # person before). LLTs 7, 8, 10 and 11 are ghosts handed back (GhostMonitor)
     from hmtt.annotations import EventKind
 
     e = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
-    t = _tracker_with(e, e, e)
+    t = _tracker_with(e, e, e, e)
     t._hlts[3].is_group = True
-    for hid, lids in ((1, {7}), (2, {8, 9}), (3, {10})):
+    for hid, lids, origin in ((1, {7}, 7), (2, {8, 9}, 8), (3, {10}, 10), (4, {11}, 5)):
         t._hlts[hid].llts = set(lids)
+        t._hlts[hid].origin_llt = origin
         for lid in lids:
             t._llt_owner[lid] = hid
     t._frame = 12
-    events = t.hand_back([7, 8, 10, 99])  # 99: an LLT no HLT follows
+    events = t.hand_back([7, 8, 10, 11, 99])  # 99: an LLT no HLT follows
     assert [(ev.kind, ev.frame, ev.targets) for ev in events] == [(EventKind.REMOVED, 12, (1,))]
-    assert set(t._hlts) == {2, 3}
-    assert t._hlts[2].llts == {9} and t._hlts[3].llts == set()  # the others only lose them
+    assert set(t._hlts) == {2, 3, 4}
+    # the others only lose them
+    assert t._hlts[2].llts == {9} and t._hlts[3].llts == set() and t._hlts[4].llts == set()
     assert t._llt_owner == {9: 2}
 
 
 def test_the_shape_gate_also_holds_the_typical_shape_of_a_target_lost_in_occlusion():
     # 29 observations of a 40×15 upright ellipse, then one of 20×8 (being occluded): the HLT
     # keeps the shrunken ellipse. Gate covariance: the LLT's (0 here) + diag(16, 16, 0.04) +
-    # the observed axes' variances (major: mean 39.33, var 13.33; minor: mean 14.77,
-    # var 1.58) = diag(29.33, 17.58, 0.04); χ²₃(0.99) = 11.34
+    # the observed axes' variances (major: mean 39.33, var 12.89; minor: mean 14.77,
+    # var 1.58) = diag(28.89, 17.58, 0.04); χ²₃(0.99) = 11.34
     from types import SimpleNamespace
 
     up = np.pi / 2
@@ -331,10 +334,10 @@ def test_the_shape_gate_also_holds_the_typical_shape_of_a_target_lost_in_occlusi
     h = _HLT(1, False, Ellipse(50, 50, 20, 8, up), Box(0, 0, 1, 1), 0)
     h.area_ellipses = [Ellipse(50, 50, 40, 15, up)] * 29 + [Ellipse(50, 50, 20, 8, up)]
     back = SimpleNamespace(covariance=np.zeros((9, 9)), ellipse=Ellipse(60, 50, 40, 15, up))
-    # against the shrunken ellipse alone: 20²/29.33 + 7²/17.58 = 16.4 > 11.34; against the
+    # against the shrunken ellipse alone: 20²/28.89 + 7²/17.58 = 16.6 > 11.34; against the
     # typical (median-area) 40×15 one: 0
     assert t._shape_gate(h, back)
     other = SimpleNamespace(covariance=np.zeros((9, 9)), ellipse=Ellipse(60, 50, 70, 30, up))
-    assert not t._shape_gate(h, other)  # 30²/29.33 + 15²/17.58 = 43.5 from the typical shape
+    assert not t._shape_gate(h, other)  # 30²/28.89 + 15²/17.58 = 43.9 from the typical shape
     h.area_ellipses = []  # no history: the HLT's ellipse only
     assert not t._shape_gate(h, back)
