@@ -35,7 +35,7 @@ class HighLevelConfig:
     merge_scale: float = 1.25  # a fragment's centre must lie inside the predicted ellipse scaled by this (default)
     min_hlt_area: float = 0.002  # an HLT is instantiated only for a blob of at least this share of the image area (§5.5.2, default)
     abt_min_foreground: float = 0.1  # ABT estimate of a non-occluded target needs this foreground share under its ellipse (motion cue, §5.5.6.3, default)
-    group_memory: int = 50  # frames a lost single HLT still counts under a new blob for group instantiation (§5.5.2, default)
+    group_memory: int = 50  # frames a single HLT lost while interacting still counts under a new blob for group instantiation (§5.5.2, default)
     reselect_every: int = 5  # feature selection (all 49 features) every this many appearance updates; pool models every update (§5.5.4, default)
     split_confirm_frames: int = 3  # a splitting event is reported, dated at its first frame, once the split has lasted this many frames; back in the same group sooner (the group's observation flickered), neither it nor the new grouped event is reported (event stream only; 1: every change of state, default)
 

@@ -148,6 +148,7 @@ class _HLT:
     observed: bool = False  # a validated observation this frame
     abt_frames: int = 0
     lost_frames: int = 0
+    lost_interacting: bool = False  # it was grouping, grouped or splitting when it got lost
     confident_updates: int = 0
     from_split: bool = False
     velocity: tuple[float, float] = (0.0, 0.0)
@@ -466,10 +467,11 @@ class HighLevelTracker:
         if target is not None:
             self._attach(self._hlts[target], t, image, foreground)
             return
-        # targets under the blob: tracked ones and those lost only a few frames ago (an ABT
-        # that lost its target inside a group is still in the group)
+        # targets under the blob: tracked ones and those lost a few frames ago while
+        # interacting (an ABT that lost its target inside a group is still in the group; one
+        # lost alone, often a fragment, may be anywhere and makes no group)
         singles = [h for h in self._hlts.values() if not h.is_group and (
-            h.tracked or h.lost_frames <= cfg.group_memory)]
+            h.tracked or (h.lost_interacting and h.lost_frames <= cfg.group_memory))]
         under = self._targets_under(mask, singles, ww, hh)
         # (b) over a collision zone of two or more targets: a group tracker (§5.5.2); an
         # existing group tracker without observation that holds some of them continues with
@@ -817,14 +819,14 @@ class HighLevelTracker:
         h.abt_frames += 1
         if h.pool is None or not h.pool.models:
             h.tracked = False
-            h.lost_frames += 1
+            self._lose(h)
             return
         hh, ww = image.shape[:2]
         start = self._predicted(h)
         x0, y0, x1, y1 = basin(start, ww, hh, ms.basin_margin)
         if x1 <= x0 or y1 <= y0:
             h.tracked = False
-            h.lost_frames += 1
+            self._lose(h)
             return
         window = image[y0:y1, x0:x1]
         pixel_w = np.ones((y1 - y0, x1 - x0))
@@ -902,10 +904,18 @@ class HighLevelTracker:
         if h.tracked:
             h.lost_frames = 0
         else:
-            h.lost_frames += 1
+            self._lose(h)
         if good and cfg.abt_updating and not h.occluded:
             sil = foreground if (cfg.motion_cues and foreground is not None) else None
             self._update_appearance(h, image, foreground, silhouette=sil)
+
+    @staticmethod
+    def _lose(h: _HLT) -> None:
+        """One more frame without observation or confident ABT; the first one records
+        whether the target was interacting then (its state is still last frame's)."""
+        if h.lost_frames == 0:
+            h.lost_interacting = any(h.interaction.bits)
+        h.lost_frames += 1
 
     # ------------------------------------------------------------------ events
     def _event_management(self, image, events: list[HLTEvent]) -> None:

@@ -341,3 +341,61 @@ def test_the_shape_gate_also_holds_the_typical_shape_of_a_target_lost_in_occlusi
     assert not t._shape_gate(h, other)  # 30²/28.89 + 15²/17.58 = 43.9 from the typical shape
     h.area_ellipses = []  # no history: the HLT's ellipse only
     assert not t._shape_gate(h, back)
+
+
+def test_a_target_lost_alone_makes_no_group_and_one_lost_while_interacting_does():
+    # a whole person (16x44) is detected at last over two HLTs: one following its head by
+    # ABT (no observation this frame) and one lost 5 frames ago at its feet. Lost while
+    # single (a fragment that vanished), the feet HLT may be anywhere: it is not under the
+    # blob for group instantiation, so the head HLT continues with the whole person. Lost
+    # while grouping, it is still in the group (within group_memory): a group tracker.
+    image = np.zeros((H, W, 3), np.uint8)
+    blob = _rect_blob(52, 30, 16, 44)  # centre (59.5, 51.5)
+    llt = _confirmed_llt_on(blob)
+    for interacting, expect_group in ((False, False), (True, True)):
+        head = Ellipse(59.5, 36.5, 10, 8, np.pi / 2)
+        feet = Ellipse(59.5, 68.5, 10, 8, 0.0)
+        t = _tracker_with(head, feet)
+        t._frame, t._next_id = 20, 3
+        t._roi = t._roi_border = np.ones((H, W), bool)
+        h1, h2 = t._hlts[1], t._hlts[2]
+        h1.tracked, h1.observed, h1.scene = True, False, SceneStatus.INSIDE
+        h2.tracked, h2.observed, h2.scene = False, False, SceneStatus.INSIDE
+        h2.lost_frames, h2.lost_interacting = 5, interacting
+        assert t._recover(llt, image, blob.mask) is None
+        t._new_confirmed_llt(llt, image, None, [])
+        groups = [g for g in t._hlts.values() if g.is_group]
+        if expect_group:
+            assert len(groups) == 1 and groups[0].members == {1, 2}
+            assert llt.track_id in groups[0].llts
+        else:
+            assert groups == [] and t._llt_owner[llt.track_id] == 1
+    # beyond group_memory a lost target never counts, even one lost while interacting
+    t = _tracker_with(head, feet)
+    t._frame, t._next_id = 20, 3
+    t._roi = t._roi_border = np.ones((H, W), bool)
+    h1, h2 = t._hlts[1], t._hlts[2]
+    h1.tracked, h1.observed, h1.scene = True, False, SceneStatus.INSIDE
+    h2.tracked, h2.lost_interacting = False, True
+    h2.lost_frames = HighLevelConfig().group_memory + 1
+    t._new_confirmed_llt(llt, image, None, [])
+    assert not any(g.is_group for g in t._hlts.values()) and t._llt_owner[llt.track_id] == 1
+
+
+def test_the_interaction_at_the_first_lost_frame_is_recorded():
+    from hmtt.highlevel.interactions import InteractionState
+
+    h = _HLT(1, False, Ellipse(50, 50, 20, 10, 0.0), Box(40, 45, 20, 10), 0)
+    h.interaction = InteractionState(grouping=frozenset({2}))
+    HighLevelTracker._lose(h)
+    assert h.lost_frames == 1 and h.lost_interacting
+    h.interaction = InteractionState()  # the partner moved away: still lost while grouping
+    HighLevelTracker._lose(h)
+    assert h.lost_frames == 2 and h.lost_interacting
+    h.lost_frames = 0  # found again, then lost alone
+    HighLevelTracker._lose(h)
+    assert h.lost_frames == 1 and not h.lost_interacting
+    h.interaction = InteractionState(group=9)
+    h.lost_frames = 0
+    HighLevelTracker._lose(h)
+    assert h.lost_interacting
