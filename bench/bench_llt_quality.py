@@ -13,7 +13,7 @@ confirmed LLTs matched per person.
 
 Usage::
 
-    python bench/bench_llt_quality.py [--synthetic] [--real] [--json] [--seeds 0,1,2]
+    python bench/bench_llt_quality.py [--synthetic] [--real] [--json] [--seeds 0,1,2] [--switches]
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ from scipy.optimize import linear_sum_assignment
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
-DEBUG = False
 
 
 def _match(gt_boxes: dict[int, tuple], pred_boxes: dict[int, tuple], thr: float = 0.5):
@@ -43,7 +42,7 @@ def _match(gt_boxes: dict[int, tuple], pred_boxes: dict[int, tuple], thr: float 
     return {g[i]: p[j] for i, j in zip(r, c) if iou[i, j] >= thr}
 
 
-def synthetic(scenario: str, seed: int = 0, config=None) -> dict:
+def synthetic(scenario: str, seed: int = 0, config=None, *, show_switches: bool = False) -> dict:
     from hmtt.datasets.synth import HIGHLIGHT, OVERLAY, SHADOW, generate
     from hmtt.detection.classes import PixelClass
     from hmtt.detection.regions import SceneRegions
@@ -100,7 +99,11 @@ def synthetic(scenario: str, seed: int = 0, config=None) -> dict:
             if llt is None:
                 continue
             if run[0] is not None and run[0] != llt:
-                switches += 1; print("switch", scenario, tid, step.frame.number, run[0], llt, [round(v) for v in (x, y, bw, bh)]) if DEBUG else None
+                switches += 1
+                if show_switches:
+                    print(f"switch: {scenario} seed {seed} person {tid} frame {step.frame.number}: "
+                          f"LLT {run[0]} -> {llt}, box {[round(v) for v in (x, y, bw, bh)]}",
+                          file=sys.stderr)
             run[0] = llt
     p = tp / max(tp + fp, 1)
     r = tp / max(tp + fn, 1)
@@ -163,6 +166,8 @@ def main(argv=None) -> int:
                     help="seeds of the synthetic scenes, comma-separated (default 0: the figures of issue 3)")
     ap.add_argument("--config", default=None,
                     help="a TOML with [detection] and [lowlevel] tables instead of the defaults")
+    ap.add_argument("--switches", action="store_true",
+                    help="print each isolated-target identity switch (person, frame, LLTs) on stderr")
     a = ap.parse_args(argv)
     config = None
     if a.config:
@@ -184,7 +189,7 @@ def main(argv=None) -> int:
     if a.synthetic or both:
         for sc in ("conditions", "groups", "pf-crossing"):
             for seed in seeds:
-                out["synthetic"].append(synthetic(sc, seed, config))
+                out["synthetic"].append(synthetic(sc, seed, config, show_switches=a.switches))
                 if not a.json:
                     print(json.dumps(out["synthetic"][-1]), flush=True)
     if a.real or both:

@@ -473,10 +473,14 @@ class HighLevelTracker:
         singles = [h for h in self._hlts.values() if not h.is_group and (
             h.tracked or (h.lost_interacting and h.lost_frames <= cfg.group_memory))]
         under = self._targets_under(mask, singles, ww, hh)
+        colliding = self._colliding(under)
         # (b) over a collision zone of two or more targets: a group tracker (§5.5.2); an
         # existing group tracker without observation that holds some of them continues with
-        # this LLT and takes the others in (a person joining a group; groups never merge)
-        if len(under) >= 2:
+        # this LLT and takes the others in (a person joining a group; groups never merge).
+        # Targets under the blob that collide with none of the others are no collision zone:
+        # parts of one person (head and feet HLTs of a fragmented silhouette) make no group
+        if len(colliding) >= 2:
+            under = colliding
             for gid, g in sorted(self._hlts.items()):
                 if g.is_group and not g.revealed and not g.observed and g.members & set(under):
                     g.members |= set(under)
@@ -628,6 +632,16 @@ class HighLevelTracker:
             return None  # none, several, or inside another group's area: ambiguous
         return inside[0]
 
+    def _colliding(self, ids: list[int]) -> list[int]:
+        """Those of ``ids`` whose safety area (§5.5.7.1), at the predicted position,
+        overlaps another one's."""
+        if len(ids) < 2:
+            return []
+        safety = {i: safety_ellipse(self._predicted(self._hlts[i]), self.config.appearance)
+                  for i in ids}
+        pairs = collision_pairs(safety)
+        return [i for i in ids if pairs[i]]
+
     def _in_foreign_group(self, hid: int, x: float, y: float) -> bool:
         """Whether a group tracker that ``hid`` is not a member of holds the point in its box."""
         return any(g.is_group and hid not in g.members and g.box.x <= x <= g.box.x + g.box.w
@@ -640,12 +654,15 @@ class HighLevelTracker:
         a fragment or by ABT (camouflage cuts a person into parts), so it continues that
         HLT even when its centre is off the HLT's small ellipse and gate (an extension of
         multiple LLT correspondence, §5.5.9.2)."""
-        if len(under) != 1:
+        free = [self._hlts[i] for i in under]
+        free = [h for h in free if not (h.is_group or h.observed or self._in_foreign_group(
+            h.hlt_id, h.ellipse.cx, h.ellipse.cy))]
+        if len(free) != len(under) or not free:
             return None
-        h = self._hlts[under[0]]
-        if h.is_group or h.observed or self._in_foreign_group(h.hlt_id, h.ellipse.cx, h.ellipse.cy):
+        if len(free) > 1 and self._colliding(under):
             return None
-        return h.hlt_id
+        # several parts of one person: the HLT with the most confident appearance updates
+        return max(free, key=lambda h: (h.confident_updates, -h.hlt_id)).hlt_id
 
     def _apart(self, t, h: _HLT) -> bool:
         """Whether the new LLT's blob and the host's current observation are separate blobs

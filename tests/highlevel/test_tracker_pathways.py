@@ -229,7 +229,11 @@ def test_a_fuller_view_of_a_fragment_tracked_target_continues_its_hlt():
     h.observed = True
     assert t._covered_target([1]) is None
     h.observed = False
-    assert t._covered_target([1]) == 1 and t._covered_target([1, 2]) is None
+    assert t._covered_target([1]) == 1
+    # a second target colliding with it (safety areas overlap): a collision zone, not parts
+    t._hlts[2] = _HLT(2, False, Ellipse(59.5, 47.5, 16, 8, np.pi / 2), Box(56, 40, 8, 16), 0)
+    assert t._colliding([1, 2]) == [1, 2] and t._covered_target([1, 2]) is None
+    del t._hlts[2]
     g = _HLT(7, True, Ellipse(60.0, 45.0, 40, 30, 0.0), Box(40, 25, 40, 40), 0)
     t._hlts[7] = g
     assert t._covered_target([1]) is None
@@ -344,18 +348,20 @@ def test_the_shape_gate_also_holds_the_typical_shape_of_a_target_lost_in_occlusi
 
 
 def test_a_target_lost_alone_makes_no_group_and_one_lost_while_interacting_does():
-    # a whole person (16x44) is detected at last over two HLTs: one following its head by
-    # ABT (no observation this frame) and one lost 5 frames ago at its feet. Lost while
-    # single (a fragment that vanished), the feet HLT may be anywhere: it is not under the
-    # blob for group instantiation, so the head HLT continues with the whole person. Lost
-    # while grouping, it is still in the group (within group_memory): a group tracker.
+    # a 16x44 blob is detected over two HLTs that collide (upright 10x8 ellipses side by
+    # side 6 px apart, safety half-widths 6.4 px) near its top, far from its centre (no
+    # multiple LLT correspondence): one tracked by ABT (no observation this frame) and
+    # one lost 5 frames ago. Lost while single (a fragment that vanished), the lost HLT may
+    # be anywhere: it is not under the blob for group instantiation, so the tracked HLT
+    # continues with the blob. Lost while grouping, it is still in the group (within
+    # group_memory): a group tracker.
     image = np.zeros((H, W, 3), np.uint8)
     blob = _rect_blob(52, 30, 16, 44)  # centre (59.5, 51.5)
     llt = _confirmed_llt_on(blob)
     for interacting, expect_group in ((False, False), (True, True)):
-        head = Ellipse(59.5, 36.5, 10, 8, np.pi / 2)
-        feet = Ellipse(59.5, 68.5, 10, 8, 0.0)
-        t = _tracker_with(head, feet)
+        left = Ellipse(56.5, 35.5, 10, 8, np.pi / 2)
+        right = Ellipse(62.5, 35.5, 10, 8, np.pi / 2)
+        t = _tracker_with(left, right)
         t._frame, t._next_id = 20, 3
         t._roi = t._roi_border = np.ones((H, W), bool)
         h1, h2 = t._hlts[1], t._hlts[2]
@@ -371,7 +377,7 @@ def test_a_target_lost_alone_makes_no_group_and_one_lost_while_interacting_does(
         else:
             assert groups == [] and t._llt_owner[llt.track_id] == 1
     # beyond group_memory a lost target never counts, even one lost while interacting
-    t = _tracker_with(head, feet)
+    t = _tracker_with(left, right)
     t._frame, t._next_id = 20, 3
     t._roi = t._roi_border = np.ones((H, W), bool)
     h1, h2 = t._hlts[1], t._hlts[2]
@@ -399,3 +405,44 @@ def test_the_interaction_at_the_first_lost_frame_is_recorded():
     h.lost_frames = 0
     HighLevelTracker._lose(h)
     assert h.lost_interacting
+
+
+def test_parts_of_one_person_under_a_blob_make_no_group_and_people_side_by_side_do():
+    # §5.5.2: a new LLT over a *collision zone* of targets is a group tracker. A head HLT
+    # and a feet HLT 32 px below it (safety areas 1.6 x their 10x8 ellipses: 8 px and
+    # 6.4 px half-heights, far apart) under one whole-person blob collide with nobody:
+    # no group; the HLT with the more confident appearance updates (the feet one here)
+    # continues with the whole person. Two upright 10x8 targets side by side, centres 10 px
+    # apart (safety half-widths 6.4 px each), collide: a group tracker with both.
+    image = np.zeros((H, W, 3), np.uint8)
+    blob = _rect_blob(52, 30, 16, 44)  # centre (59.5, 51.5)
+    llt = _confirmed_llt_on(blob)
+    head = Ellipse(59.5, 36.5, 10, 8, np.pi / 2)
+    feet = Ellipse(59.5, 68.5, 10, 8, np.pi / 2)
+    t = _tracker_with(head, feet)
+    t._frame, t._next_id = 20, 3
+    t._roi = t._roi_border = np.ones((H, W), bool)
+    for h in t._hlts.values():
+        h.tracked, h.observed, h.scene = True, False, SceneStatus.INSIDE
+    t._hlts[2].confident_updates = 7
+    t._hlts[1].confident_updates = 3
+    assert t._targets_under(blob.mask, list(t._hlts.values()), W, H) == [1, 2]
+    assert t._colliding([1, 2]) == []
+    t._new_confirmed_llt(llt, image, None, [])
+    assert not any(g.is_group for g in t._hlts.values()) and t._llt_owner[llt.track_id] == 2
+    # one of the parts observed this frame: the blob is not a fuller view of the others
+    t = _tracker_with(head, feet)
+    t._hlts[1].observed = True
+    assert t._covered_target([1, 2]) is None
+    # side by side: a collision zone
+    wide = _rect_blob(40, 40, 40, 12)  # centre (59.5, 45.5)
+    llt2 = _confirmed_llt_on(wide)
+    t = _tracker_with(Ellipse(54.5, 45.5, 10, 8, np.pi / 2), Ellipse(64.5, 45.5, 10, 8, np.pi / 2))
+    t._frame, t._next_id = 20, 3
+    t._roi = t._roi_border = np.ones((H, W), bool)
+    for h in t._hlts.values():
+        h.tracked, h.observed, h.scene = True, False, SceneStatus.INSIDE
+    assert t._colliding([1, 2]) == [1, 2]
+    t._new_confirmed_llt(llt2, image, None, [])
+    (g,) = [g for g in t._hlts.values() if g.is_group]
+    assert g.members == {1, 2} and llt2.track_id in g.llts
