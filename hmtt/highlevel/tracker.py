@@ -499,6 +499,17 @@ class HighLevelTracker:
         host = self._host(t) if parent is None else None
         if host is None and parent is None:
             host = self._covered_target(under)
+            if host is not None:
+                for pid in under:  # the other parts of that person: merged into the host
+                    if pid == host:
+                        continue
+                    part = self._hlts[pid]
+                    for lid in part.llts:
+                        self._llt_owner[lid] = host
+                    self._hlts[host].llts |= part.llts
+                    part.llts = set()
+                    events.append(HLTEvent(EventKind.REMOVED, self._frame, (pid,)))
+                    self._drop(pid)
         if host is not None:
             self._attach(self._hlts[host], t, image, foreground)
             return
@@ -653,7 +664,11 @@ class HighLevelTracker:
         holds its centre: the LLT is a fuller view of the target that HLT was following on
         a fragment or by ABT (camouflage cuts a person into parts), so it continues that
         HLT even when its centre is off the HLT's small ellipse and gate (an extension of
-        multiple LLT correspondence, §5.5.9.2)."""
+        multiple LLT correspondence, §5.5.9.2). Several targets under the blob that collide
+        with none of one another are parts of one person: the one with the most confident
+        appearance updates (ties: the lowest id) is returned, and the caller merges the
+        others into it. None when any of them is observed or inside a group it is not a
+        member of."""
         free = [self._hlts[i] for i in under]
         free = [h for h in free if not (h.is_group or h.observed or self._in_foreign_group(
             h.hlt_id, h.ellipse.cx, h.ellipse.cy))]

@@ -412,8 +412,11 @@ def test_parts_of_one_person_under_a_blob_make_no_group_and_people_side_by_side_
     # and a feet HLT 32 px below it (safety areas 1.6 x their 10x8 ellipses: 8 px and
     # 6.4 px half-heights, far apart) under one whole-person blob collide with nobody:
     # no group; the HLT with the more confident appearance updates (the feet one here)
-    # continues with the whole person. Two upright 10x8 targets side by side, centres 10 px
-    # apart (safety half-widths 6.4 px each), collide: a group tracker with both.
+    # continues with the whole person and takes the head HLT's LLTs, the head HLT is
+    # removed (one person, one tracker; Algorithm 6 would otherwise refuse the whole blob
+    # to the chosen HLT while the head HLT still lies under it). Two upright 10x8 targets
+    # side by side, centres 10 px apart (safety half-widths 6.4 px each), collide: a group
+    # tracker with both.
     image = np.zeros((H, W, 3), np.uint8)
     blob = _rect_blob(52, 30, 16, 44)  # centre (59.5, 51.5)
     llt = _confirmed_llt_on(blob)
@@ -426,10 +429,24 @@ def test_parts_of_one_person_under_a_blob_make_no_group_and_people_side_by_side_
         h.tracked, h.observed, h.scene = True, False, SceneStatus.INSIDE
     t._hlts[2].confident_updates = 7
     t._hlts[1].confident_updates = 3
+    t._hlts[1].llts = {41}
+    t._llt_owner[41] = 1
     assert t._targets_under(blob.mask, list(t._hlts.values()), W, H) == [1, 2]
     assert t._colliding([1, 2]) == []
-    t._new_confirmed_llt(llt, image, None, [])
-    assert not any(g.is_group for g in t._hlts.values()) and t._llt_owner[llt.track_id] == 2
+    assert t.validation([blob], W, H) == {0: [41]}  # two tracked targets under it, before
+    events = []
+    t._new_confirmed_llt(llt, image, None, events)
+    assert sorted(t._hlts) == [2] and t._llt_owner[llt.track_id] == 2
+    assert t._hlts[2].llts == {41, llt.track_id} and t._llt_owner[41] == 2
+    assert [(e.kind.value, e.targets) for e in events] == [("removed", (1,))]
+    assert t.validation([blob], W, H) == {}  # one target under the blob now: validated
+    # equal confidence: the lower id continues (deterministic)
+    t = _tracker_with(head, feet)
+    for h in t._hlts.values():
+        h.tracked, h.observed = True, False
+    assert t._covered_target([1, 2]) == 1
+    t._hlts[2].confident_updates = 1
+    assert t._covered_target([1, 2]) == 2
     # one of the parts observed this frame: the blob is not a fuller view of the others
     t = _tracker_with(head, feet)
     t._hlts[1].observed = True
@@ -446,3 +463,30 @@ def test_parts_of_one_person_under_a_blob_make_no_group_and_people_side_by_side_
     t._new_confirmed_llt(llt2, image, None, [])
     (g,) = [g for g in t._hlts.values() if g.is_group]
     assert g.members == {1, 2} and llt2.track_id in g.llts
+
+
+def test_only_the_targets_that_collide_with_another_are_a_collision_zone():
+    # three upright 10x8 targets: 1 and 2 side by side 10 px apart (safety half-widths
+    # 6.4 px: they overlap), 3 40 px below them: 1 and 2 collide, 3 with nobody
+    t = _tracker_with(Ellipse(54.5, 30.0, 10, 8, np.pi / 2), Ellipse(64.5, 30.0, 10, 8, np.pi / 2),
+                      Ellipse(59.5, 70.0, 10, 8, np.pi / 2))
+    assert t._colliding([1, 2, 3]) == [1, 2]
+    assert t._colliding([1, 3]) == [] and t._colliding([3]) == []
+
+
+def test_a_target_lost_by_abt_while_grouping_records_it():
+    # the ABT step itself goes through _lose: an HLT with no appearance model cannot be
+    # tracked by ABT; lost while grouping, it remembers it
+    from hmtt.highlevel.interactions import InteractionState
+
+    t = _tracker_with(Ellipse(50.0, 50.0, 20, 10, 0.0))
+    h = t._hlts[1]
+    h.pool = None
+    h.interaction = InteractionState(grouping=frozenset({2}))
+    image = np.zeros((H, W, 3), np.uint8)
+    t._appearance_track(h, image, None, None)
+    assert not h.tracked and h.lost_frames == 1 and h.lost_interacting
+    h.lost_frames = 0
+    h.interaction = InteractionState()
+    t._appearance_track(h, image, None, None)
+    assert h.lost_frames == 1 and not h.lost_interacting
