@@ -122,6 +122,13 @@ def test_groups_people_who_entered_together_are_revealed_as_a_group_when_they_sp
     splitting = [e for e in evs if e.kind == EventKind.SPLITTING and e.group == gid]
     assert sorted(e.targets[0] for e in splitting) == list(pair)
     assert all(abs(e.frame - 173) <= 12 for e in splitting), splitting
+    # both entered then: the part that split off gets the entering event of the HLT that
+    # followed the pair, dated back (it also appears from the split)
+    entering = {e.targets[0]: e.frame for e in evs if e.kind == EventKind.ENTERING}
+    assert ids3[0] in entering and ids4[0] in entering
+    assert entering[ids3[0]] == entering[ids4[0]] <= first
+    appearing = [e.targets[0] for e in evs if e.kind == EventKind.APPEARING]
+    assert ids3[0] in appearing or ids4[0] in appearing
     # the leaving person is not swallowed as a fragment of the other: it is tracked
     assert per[3]["matched_frames"] >= 5
 

@@ -160,6 +160,7 @@ class _HLT:
     revealed: bool = False  # a group tracker revealed by a split (Fig. 5.45), without LLT
     members_ever: set[int] = field(default_factory=set)  # a group's members over its lifetime
     interacted: bool = False  # ever grouping, grouped or splitting with another HLT
+    entered: int | None = None  # frame of its entering event, if it entered
 
 
 class HighLevelTracker:
@@ -527,6 +528,7 @@ class HighLevelTracker:
         # confirmed, a few frames later, but the target entered (appeared) when it was seen
         start = min(int(t.first_frame), self._frame)
         if h.scene == SceneStatus.ENTERING:
+            h.entered = start
             events.append(HLTEvent(EventKind.ENTERING, start, (h.hlt_id,)))
         elif h.scene == SceneStatus.APPEARING:
             events.append(HLTEvent(EventKind.APPEARING, start, (h.hlt_id,)))
@@ -811,6 +813,10 @@ class HighLevelTracker:
             events.append(HLTEvent(EventKind.GROUPING, g.created, pair))
             for a, b in ((parent_id, split.hlt_id), (split.hlt_id, parent_id)):
                 events.append(HLTEvent(EventKind.GROUPED, g.created, (a,), (b,), g.hlt_id))
+            if parent.entered is not None and split.entered is None:
+                # the part that split off entered with the HLT's other person(s), then
+                split.entered = parent.entered
+                events.append(HLTEvent(EventKind.ENTERING, parent.entered, (split.hlt_id,)))
         # both members are grouped in the revealed group now: the state machine takes them
         # through *splitting* (the group has no observation of its own) to single, as any
         # group that splits (Fig. 5.43), rather than into *grouping*
