@@ -31,7 +31,7 @@ HLT never interacted with anybody it had followed the group since it appeared, a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace as dc_replace
 from enum import StrEnum
 
 import numpy as np
@@ -62,6 +62,13 @@ def _restart_areas(h: "_HLT") -> None:
     only its current silhouette."""
     h.areas = [float(h.mask.area)] if h.mask is not None else []
     h.area_ellipses = [h.ellipse] if h.mask is not None else []
+
+
+def _stacked(a: Box, b: Box) -> bool:
+    """Whether two boxes stand one above the other: their horizontal extents overlap by at
+    least half the narrower one."""
+    overlap = min(a.x + a.w, b.x + b.w) - max(a.x, b.x)
+    return overlap >= 0.5 * min(a.w, b.w)
 
 
 def _cut_by_border(box: Box, width: int, height: int) -> bool:
@@ -324,16 +331,9 @@ class HighLevelTracker:
 
         # 1. matching module: MBT for HLTs whose LLT has an observation (§5.5.2)
         for hid, h in sorted(self._hlts.items()):
-            best = None
-            for lid in sorted(h.llts):
-                t = live.get(lid)
-                if t is None or t.observation is None:
-                    continue
-                if best is None or (t.confirmed, -(t.d2 or 0.0)) > (best.confirmed, -(best.d2 or 0.0)):
-                    best = t
-            if best is None:
-                continue
-            self._motion_update(h, best, image, foreground)
+            best = self._matching_llt(h, live, w_img, h_img)
+            if best is not None:
+                self._motion_update(h, best, image, foreground)
 
         # 2. new confirmed LLTs without an HLT
         for t in sorted(llt_result.confirmed, key=lambda t: t.track_id):
@@ -359,6 +359,18 @@ class HighLevelTracker:
         return HighLevelResult(frame, snaps, tuple(events), regrouped)
 
     # ------------------------------------------------------------------ MBT
+    def _matching_llt(self, h: _HLT, live, width: int, height: int):
+        """The LLT whose observation updates ``h`` this frame (§5.5.2), or None: of its
+        LLTs with an observation, confirmed first, then the best fit (lowest d²; ties: the
+        lowest LLT id); an HLT with several LLTs (merged parts) takes the first that is not
+        just a part of its target (:meth:`_partial`), else that best one."""
+        cands = [live[lid] for lid in sorted(h.llts)
+                 if lid in live and live[lid].observation is not None]
+        if not cands:
+            return None
+        cands.sort(key=lambda t: (t.confirmed, -(t.d2 or 0.0)), reverse=True)  # stable
+        return next((t for t in cands if not self._partial(h, t, width, height)), cands[0])
+
     def _partial(self, h: _HLT, t, width: int, height: int) -> bool:
         """Whether LLT ``t``'s blob is only a part of single HLT ``h``'s target (a head or
         the legs the segmentation kept): much smaller than the target's recent silhouettes
@@ -479,9 +491,12 @@ class HighLevelTracker:
         # existing group tracker without observation that holds some of them continues with
         # this LLT and takes the others in (a person joining a group; groups never merge).
         # Targets under the blob that collide with none of the others are no collision zone:
-        # parts of one person (head and feet HLTs of a fragmented silhouette) make no group
-        if len(colliding) >= 2:
-            under = colliding
+        # when they also stand one above the other they are parts of one person (head and
+        # feet HLTs of a fragmented silhouette) and make no group (a blob bridging people
+        # side by side still makes one)
+        if len(under) >= 2 and not self._parts_of_one(under):
+            if len(colliding) >= 2:
+                under = colliding
             for gid, g in sorted(self._hlts.items()):
                 if g.is_group and not g.revealed and not g.observed and g.members & set(under):
                     g.members |= set(under)
@@ -599,9 +614,17 @@ class HighLevelTracker:
         the person's horizontal extent, while a person splitting off a group moves aside."""
         if b is None or a.area == 0 or b.area == 0:
             return True
-        ba, bb = a.bounding_box(), b.bounding_box()
-        overlap = min(ba.x + ba.w, bb.x + bb.w) - max(ba.x, bb.x)
-        return overlap < 0.5 * min(ba.w, bb.w)
+        return not _stacked(a.bounding_box(), b.bounding_box())
+
+    def _parts_of_one(self, ids: list[int]) -> bool:
+        """Whether the targets ``ids`` (two or more) look like parts of one person: no two
+        collide (§5.5.7.1) and each pair stands one above the other (their predicted
+        ellipses' horizontal extents overlap by at least half the narrower one)."""
+        if len(ids) < 2 or self._colliding(ids):
+            return False
+        boxes = [self._predicted(self._hlts[i]).bounding_box() for i in ids]
+        return all(_stacked(boxes[a], boxes[b]) for a in range(len(boxes))
+                   for b in range(a + 1, len(boxes)))
 
     def _attach(self, h: _HLT, t, image, foreground) -> None:
         """Make LLT ``t`` one of ``h``'s low-level trackers; MBT from it unless ``h`` already
@@ -676,7 +699,7 @@ class HighLevelTracker:
             h.hlt_id, h.ellipse.cx, h.ellipse.cy))]
         if len(free) != len(under) or not free:
             return None
-        if len(free) > 1 and self._colliding(under):
+        if len(free) > 1 and not self._parts_of_one(under):
             return None
         # several parts of one person: the HLT with the most confident appearance updates
         return max(free, key=lambda h: (h.confident_updates, -h.hlt_id)).hlt_id
@@ -1130,6 +1153,12 @@ class HighLevelTracker:
         for lid in h.llts:
             self._llt_owner.pop(lid, None)
         self._interactions.pop(hid, None)
+        gone = frozenset({hid})
+        for k, st in self._interactions.items():  # partners forget it (no events naming it)
+            if hid in st.grouping or hid in st.splitting or hid in st.grouped_with:
+                self._interactions[k] = dc_replace(st, grouping=st.grouping - gone,
+                                                splitting=st.splitting - gone,
+                                                grouped_with=st.grouped_with - gone)
         for g in self._hlts.values():
             g.members.discard(hid)
 

@@ -194,6 +194,17 @@ def test_a_target_joining_a_group_starts_a_grouping_stretch_with_each_member():
     assert kinds == [[EventKind.SPLITTING], [EventKind.GROUPED]]
 
 
+def _scene_tracker(*ellipses):
+    """A tracker at frame 20 with single HLTs on ``ellipses``, all tracked, none observed
+    this frame, inside a whole-image ROI."""
+    t = _tracker_with(*ellipses)
+    t._frame, t._next_id = 20, len(ellipses) + 1
+    t._roi = t._roi_border = np.ones((H, W), bool)
+    for h in t._hlts.values():
+        h.tracked, h.observed, h.scene = True, False, SceneStatus.INSIDE
+    return t
+
+
 def _confirmed_llt_on(blob):
     from hmtt.lowlevel.tracker import LowLevelTracker
 
@@ -422,11 +433,7 @@ def test_parts_of_one_person_under_a_blob_make_no_group_and_people_side_by_side_
     llt = _confirmed_llt_on(blob)
     head = Ellipse(59.5, 36.5, 10, 8, np.pi / 2)
     feet = Ellipse(59.5, 68.5, 10, 8, np.pi / 2)
-    t = _tracker_with(head, feet)
-    t._frame, t._next_id = 20, 3
-    t._roi = t._roi_border = np.ones((H, W), bool)
-    for h in t._hlts.values():
-        h.tracked, h.observed, h.scene = True, False, SceneStatus.INSIDE
+    t = _scene_tracker(head, feet)
     t._hlts[2].confident_updates = 7
     t._hlts[1].confident_updates = 3
     t._hlts[1].llts = {41}
@@ -454,11 +461,7 @@ def test_parts_of_one_person_under_a_blob_make_no_group_and_people_side_by_side_
     # side by side: a collision zone
     wide = _rect_blob(40, 40, 40, 12)  # centre (59.5, 45.5)
     llt2 = _confirmed_llt_on(wide)
-    t = _tracker_with(Ellipse(54.5, 45.5, 10, 8, np.pi / 2), Ellipse(64.5, 45.5, 10, 8, np.pi / 2))
-    t._frame, t._next_id = 20, 3
-    t._roi = t._roi_border = np.ones((H, W), bool)
-    for h in t._hlts.values():
-        h.tracked, h.observed, h.scene = True, False, SceneStatus.INSIDE
+    t = _scene_tracker(Ellipse(54.5, 45.5, 10, 8, np.pi / 2), Ellipse(64.5, 45.5, 10, 8, np.pi / 2))
     assert t._colliding([1, 2]) == [1, 2]
     t._new_confirmed_llt(llt2, image, None, [])
     (g,) = [g for g in t._hlts.values() if g.is_group]
@@ -490,3 +493,66 @@ def test_a_target_lost_by_abt_while_grouping_records_it():
     h.interaction = InteractionState()
     t._appearance_track(h, image, None, None)
     assert h.lost_frames == 1 and not h.lost_interacting
+
+
+def test_people_side_by_side_bridged_by_one_blob_stay_two_and_make_a_group():
+    # two upright 40x14 people, centres 26 px apart: their safety areas (half-widths 11.2
+    # px) do not overlap, but one 40x40 blob bridges them (a shadow, the closing). They
+    # stand side by side, not one above the other: not parts of one person, so nobody is
+    # merged away and the blob is their group's (helper-16's case)
+    image = np.zeros((H, W, 3), np.uint8)
+    blob = _rect_blob(40, 30, 40, 40)
+    llt = _confirmed_llt_on(blob)
+    t = _scene_tracker(Ellipse(47.0, 50.0, 40, 14, np.pi / 2), Ellipse(73.0, 50.0, 40, 14, np.pi / 2))
+    t._hlts[1].confident_updates = 30
+    assert t._colliding([1, 2]) == [] and not t._parts_of_one([1, 2])
+    assert t._covered_target([1, 2]) is None
+    events = []
+    t._new_confirmed_llt(llt, image, None, events)
+    assert {1, 2} <= set(t._hlts) and not [e for e in events if e.kind.value == "removed"]
+    (g,) = [g for g in t._hlts.values() if g.is_group]
+    assert g.members == {1, 2}
+    # the same two one above the other (head and legs of one person) are parts
+    t = _tracker_with(Ellipse(60.0, 20.0, 14, 10, np.pi / 2), Ellipse(62.0, 70.0, 14, 10, np.pi / 2))
+    assert t._parts_of_one([1, 2]) and not t._parts_of_one([1])
+
+
+def test_an_hlt_with_several_llts_takes_the_first_that_is_not_a_part_of_it():
+    from types import SimpleNamespace
+
+    t = _tracker_with(Ellipse(40.0, 50.0, 60, 20, np.pi / 2))
+    h = t._hlts[1]
+    h.areas = [1000.0, 980.0, 1010.0]
+    h.llts = {5, 6, 7}
+    part = SimpleNamespace(observation=1, confirmed=True, d2=0.5, age=2,
+                           blob=_rect_blob(33, 40, 15, 17))  # 255 px: a part of it
+    whole = SimpleNamespace(observation=1, confirmed=True, d2=2.0, age=2,
+                            blob=_rect_blob(31, 20, 20, 50))  # 1000 px
+    tentative = SimpleNamespace(observation=1, confirmed=False, d2=0.1, age=1,
+                                blob=_rect_blob(31, 20, 20, 50))
+    live = {5: part, 6: whole, 7: tentative}
+    assert t._matching_llt(h, live, W, H) is whole  # the best fit is only a part
+    live = {5: part, 7: tentative}
+    assert t._matching_llt(h, live, W, H) is tentative  # whole beats a part, even unconfirmed
+    assert t._matching_llt(h, {5: part}, W, H) is part  # only parts: the best (MBT skips it)
+    live = {6: whole, 7: tentative}
+    assert t._matching_llt(h, live, W, H) is whole  # confirmed before tentative
+    assert t._matching_llt(h, {}, W, H) is None
+    # ties on (confirmed, d²): the lowest LLT id
+    twin = SimpleNamespace(observation=1, confirmed=True, d2=2.0, age=2, blob=whole.blob)
+    h.llts = {6, 9}
+    assert t._matching_llt(h, {9: twin, 6: whole}, W, H) is whole
+
+
+def test_a_removed_target_is_forgotten_by_its_partners():
+    from hmtt.highlevel.interactions import InteractionState
+
+    t = _tracker_with(Ellipse(40.0, 50.0, 20, 10, 0.0), Ellipse(60.0, 50.0, 20, 10, 0.0),
+                      Ellipse(80.0, 50.0, 20, 10, 0.0))
+    t._interactions = {1: InteractionState(grouping=frozenset({2, 3})),
+                       2: InteractionState(group=9, grouped_with=frozenset({1, 3})),
+                       3: InteractionState(splitting=frozenset({2}))}
+    t._drop(2)
+    assert 2 not in t._hlts and 2 not in t._interactions
+    assert t._interactions[1].grouping == frozenset({3})
+    assert t._interactions[3].splitting == frozenset()
