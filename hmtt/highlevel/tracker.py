@@ -487,6 +487,7 @@ class HighLevelTracker:
             h.tracked or (h.lost_interacting and h.lost_frames <= cfg.group_memory))]
         under = self._targets_under(mask, singles, ww, hh)
         colliding = self._colliding(under)
+        parts = self._parts_of_one(under, colliding)
         # (b) over a collision zone of two or more targets: a group tracker (§5.5.2); an
         # existing group tracker without observation that holds some of them continues with
         # this LLT and takes the others in (a person joining a group; groups never merge).
@@ -494,7 +495,7 @@ class HighLevelTracker:
         # when they also stand one above the other they are parts of one person (head and
         # feet HLTs of a fragmented silhouette) and make no group (a blob bridging people
         # side by side still makes one)
-        if len(under) >= 2 and not self._parts_of_one(under):
+        if len(under) >= 2 and not parts:
             if len(colliding) >= 2:
                 under = colliding
             for gid, g in sorted(self._hlts.items()):
@@ -514,18 +515,9 @@ class HighLevelTracker:
         parent = self._split_parent(t, mask)
         host = self._host(t) if parent is None else None
         if host is None and parent is None:
-            host = self._covered_target(under)
-            if host is not None:
-                for pid in under:  # the other parts of that person: merged into the host
-                    if pid == host:
-                        continue
-                    part = self._hlts[pid]
-                    for lid in part.llts:
-                        self._llt_owner[lid] = host
-                    self._hlts[host].llts |= part.llts
-                    part.llts = set()
-                    events.append(HLTEvent(EventKind.REMOVED, self._frame, (pid,)))
-                    self._drop(pid)
+            host = self._covered_target(under, parts)
+            if host is not None:  # the other parts of that person merge into it
+                self._merge_parts(host, [pid for pid in under if pid != host], events)
         if host is not None:
             self._attach(self._hlts[host], t, image, foreground)
             return
@@ -616,11 +608,14 @@ class HighLevelTracker:
             return True
         return not _stacked(a.bounding_box(), b.bounding_box())
 
-    def _parts_of_one(self, ids: list[int]) -> bool:
+    def _parts_of_one(self, ids: list[int], colliding: list[int] | None = None) -> bool:
         """Whether the targets ``ids`` (two or more) look like parts of one person: no two
-        collide (§5.5.7.1) and each pair stands one above the other (their predicted
-        ellipses' horizontal extents overlap by at least half the narrower one)."""
-        if len(ids) < 2 or self._colliding(ids):
+        collide (§5.5.7.1; ``colliding``: :meth:`_colliding` of ``ids`` if already known)
+        and each pair stands one above the other (their predicted ellipses' horizontal
+        extents overlap by at least half the narrower one)."""
+        if len(ids) < 2:
+            return False
+        if (self._colliding(ids) if colliding is None else colliding):
             return False
         boxes = [self._predicted(self._hlts[i]).bounding_box() for i in ids]
         return all(_stacked(boxes[a], boxes[b]) for a in range(len(boxes))
@@ -683,7 +678,7 @@ class HighLevelTracker:
         return any(g.is_group and hid not in g.members and g.box.x <= x <= g.box.x + g.box.w
                    and g.box.y <= y <= g.box.y + g.box.h for g in self._hlts.values())
 
-    def _covered_target(self, under: list[int]) -> int | None:
+    def _covered_target(self, under: list[int], parts: bool | None = None) -> int | None:
         """The one single target under the new LLT's blob (its predicted ellipse covered for
         the support share) when it has no observation and no group it is not a member of
         holds its centre: the LLT is a fuller view of the target that HLT was following on
@@ -693,13 +688,13 @@ class HighLevelTracker:
         with none of one another are parts of one person: the one with the most confident
         appearance updates (ties: the lowest id) is returned, and the caller merges the
         others into it. None when any of them is observed or inside a group it is not a
-        member of."""
+        member of. ``parts``: :meth:`_parts_of_one` of ``under`` if already known."""
         free = [self._hlts[i] for i in under]
         free = [h for h in free if not (h.is_group or h.observed or self._in_foreign_group(
             h.hlt_id, h.ellipse.cx, h.ellipse.cy))]
         if len(free) != len(under) or not free:
             return None
-        if len(free) > 1 and not self._parts_of_one(under):
+        if len(free) > 1 and not (self._parts_of_one(under) if parts is None else parts):
             return None
         # several parts of one person: the HLT with the most confident appearance updates
         return max(free, key=lambda h: (h.confident_updates, -h.hlt_id)).hlt_id
@@ -1104,9 +1099,9 @@ class HighLevelTracker:
             if removed:
                 if h.is_group:
                     events.append(self._group_event(h, self._frame - 1))
+                    self._drop(hid)
                 else:
-                    events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
-                self._drop(hid)
+                    self._remove(hid, events)
 
     def _group_event(self, g: _HLT, last: int) -> HLTEvent:
         """The ``group`` interval event of a group tracker: its lifetime (creation to
@@ -1133,8 +1128,7 @@ class HighLevelTracker:
                 continue
             h.llts.discard(lid)
             if not h.is_group and not h.llts and h.origin_llt in gone:
-                events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
-                self._drop(hid)
+                self._remove(hid, events)
         return tuple(events)
 
     def finish(self) -> tuple[HLTEvent, ...]:
@@ -1145,6 +1139,23 @@ class HighLevelTracker:
         self._pending_splits = {}
         return pending + tuple(self._group_event(g, self._frame)
                                for _, g in sorted(self._hlts.items()) if g.is_group)
+
+    def _merge_parts(self, host: int, parts: list[int], events: list[HLTEvent]) -> None:
+        """The HLTs ``parts`` followed parts of ``host``'s person: ``host`` takes their LLTs
+        and they are removed."""
+        h = self._hlts[host]
+        for pid in parts:
+            part = self._hlts[pid]
+            for lid in part.llts:
+                self._llt_owner[lid] = host
+            h.llts |= part.llts
+            part.llts = set()  # so that dropping it leaves their new owner in place
+            self._remove(pid, events)
+
+    def _remove(self, hid: int, events: list[HLTEvent]) -> None:
+        """Remove single HLT ``hid`` now, with its ``removed`` event."""
+        events.append(HLTEvent(EventKind.REMOVED, self._frame, (hid,)))
+        self._drop(hid)
 
     def _drop(self, hid: int) -> None:
         h = self._hlts.pop(hid, None)
