@@ -142,6 +142,15 @@ def test_pf_crossing_identities_through_the_complete_occlusion():
     # target 2 is small and poorly segmented in the strong noise (measured: 23 of its 180
     # frames matched at IoU 0.5); its one tracker must be there
     assert per[2]["matched_frames"] >= 15
+    # the complete occlusion is a group of the two (ground truth: group and grouped at
+    # 144, splitting at 165, dissolving at 170): the merged blob over the targets that were
+    # grouping is their group tracker, and the hidden target stays in Algorithm 6's support
+    # map, so the group keeps the observation until target 2 reappears (measured: group and
+    # grouped at 142, splitting at 162, dissolving at 167)
+    ev = d["events"]["per_kind"]
+    for kind in ("group", "grouped", "splitting", "dissolving"):
+        assert ev[kind]["matched"] == ev[kind]["annotated"] > 0, (kind, ev[kind])
+        assert ev[kind]["spurious"] == 0 and ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
 
 
 def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
@@ -165,7 +174,7 @@ def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
 
 def test_caviar_crossing_keeps_the_identities_of_2_and_3(shared_data):
     # CAVIAR EnterExitCrossingPaths1front: ids 2 and 3 cross at frames 253-271 (issue 4).
-    # Measured: each keeps one HLT (ids [1] and [2]), IDSW 0, MOTA 0.049, IDF1 0.442.
+    # Measured: each keeps one HLT (ids [1] and [2]), IDSW 0, MOTA 0.075, IDF1 0.458.
     from pathlib import Path
 
     from hmtt.datasets import open_sequence

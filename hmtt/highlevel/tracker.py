@@ -255,9 +255,16 @@ class HighLevelTracker:
         """Algorithm 6 (§5.5.9.1), run before the LLT bank: which observations must not be
         validated for which LLTs. An observation covering two or more tracked targets is
         validated only for group LLTs (never for a single target's); one covering one target
-        or fewer is not validated for a group's LLTs."""
+        or fewer is not validated for a group's LLTs. The support map holds the tracked
+        targets and the occluded ones (§5.5.7.2: an occluded target is still there, behind
+        its partner; it counts while its status holds, up to ``group_memory`` frames), and a
+        target ABT lost while interacting for ``support_memory`` frames (its occlusion is
+        inferred at the end of the frame that lost it)."""
         out: dict[int, list[int]] = {}
-        singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
+        cfg = self.config
+        singles = [h for h in self._hlts.values() if not h.is_group and (
+            h.tracked or (h.occluded and h.lost_frames <= cfg.group_memory)
+            or (h.lost_interacting and h.lost_frames <= cfg.support_memory))]
         for j, blob in enumerate(observations):
             under = self._targets_under(blob.mask, singles, width, height)
             if len(under) >= 2:
@@ -475,8 +482,10 @@ class HighLevelTracker:
         if in_roi <= 0:
             return  # an HLT needs an observation at least partly inside the ROI (§5.5.7.3)
         # (a) identity recovery: an existing single HLT without observation near this LLT,
-        # whose shape and appearance agree (§5.5.8)
-        target = self._recover(t, image, mask)
+        # whose shape and appearance agree (§5.5.8) -- unless the LLT lies over targets
+        # that were grouping with one another: a collision zone, whose LLT is a group
+        # tracker (b); the thesis recovers only targets not colliding with the candidate
+        target = None if self._over_grouping(mask, ww, hh) else self._recover(t, image, mask)
         if target is not None:
             self._attach(self._hlts[target], t, image, foreground)
             return
@@ -543,6 +552,19 @@ class HighLevelTracker:
             events.append(HLTEvent(EventKind.OBSERVED, self._frame, (h.hlt_id,)))
         if parent is not None:
             self._reveal_group(parent, h, image, foreground, events)
+
+    def _over_grouping(self, mask: Mask, width: int, height: int) -> bool:
+        """Whether a new LLT's blob covers (Algorithm 6's support share) two or more tracked
+        single targets each of which was grouping (COL ∧ NEW PRT, §5.5.7.1) with another of
+        them at the last frame: the blob is their collision zone (§5.5.2), not a target to
+        recover (§5.5.8 recovers lost targets that do not collide with the candidate)."""
+        singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
+        under = self._targets_under(mask, singles, width, height)
+        if len(under) < 2:
+            return False
+        states = self._interactions
+        return all(i in states and any(o in states[i].grouping for o in under if o != i)
+                   for i in under)
 
     def _split_parent(self, t, mask: Mask) -> int | None:
         """The single HLT in MBT (now or until at most ``split_abt_frames`` ago) this
@@ -947,8 +969,8 @@ class HighLevelTracker:
             dists[k] < h.pool.similarity_stats(f)[0] + ms.appearance_gate *
             max(h.pool.similarity_stats(f)[1], ms.min_gate_sigma) for k, f in enumerate(feats)
             if k in keep)
-        if confident and cfg.motion_cues and foreground is not None and not h.occluded \
-                and not self._partners(h):
+        if confident and cfg.motion_cues and foreground is not None \
+                and not self._may_be_hidden(h, new):
             # the motion cue must support an estimate of a target nobody hides (§5.5.6.3)
             m = new.to_mask(ww, hh)
             if m.area and float(foreground[m.y0:m.y0 + m.bits.shape[0],
@@ -964,6 +986,22 @@ class HighLevelTracker:
         if good and cfg.abt_updating and not h.occluded:
             sil = foreground if (cfg.motion_cues and foreground is not None) else None
             self._update_appearance(h, image, foreground, silhouette=sil)
+
+    def _may_be_hidden(self, h: _HLT, e: Ellipse) -> bool:
+        """Whether a partner may hide the target at the ABT estimate ``e``: its centre lies
+        inside a single partner's ellipse or inside the box of the group the target is
+        grouped in. Elsewhere the target is in view, so the motion cue must support the
+        estimate (§5.5.6.3) even while it interacts or is flagged occluded: an estimate that
+        ran off its partners into a look-alike background is not a hidden target."""
+        x, y = e.cx, e.cy
+        gid = h.interaction.group
+        g = self._hlts.get(gid) if gid is not None else None
+        if g is not None:
+            b = g.box
+            if b.x <= x <= b.x + b.w and b.y <= y <= b.y + b.h:
+                return True
+        return any(float(p.ellipse.normalised_radius2(x, y)) <= 1.0
+                   for p in self._partners(h) if not p.is_group)
 
     @staticmethod
     def _lose(h: _HLT) -> None:

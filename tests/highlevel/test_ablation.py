@@ -1,4 +1,5 @@
-"""The Table 6.7 ablation switches of HighLevelConfig each change ABT on a constructed case.
+"""The Table 6.7 ablation switches of HighLevelConfig each change ABT on a constructed case,
+and the motion cue must support an ABT estimate that no partner can hide (§5.5.6.3).
 
 The case: a learnt target (an upright ellipse, red top over blue bottom) on a grey
 background; in the next frame it has moved right, and a red distracter patch (the target's
@@ -102,3 +103,61 @@ def test_abt_updating_switch_changes_the_models():
     assert on.updating and not off.updating
     assert any(m.n_updates > before_on[f] for f, m in on.pool.models.items())
     assert all(m.n_updates == before_off[f] for f, m in off.pool.models.items())
+
+
+def test_the_motion_cue_must_support_an_estimate_no_partner_can_hide():
+    # §5.5.6.3: the same case with no foreground at all (the target is not segmented). Alone,
+    # the estimate is refused (the ABT is not confident: the target is lost). Inside the
+    # box of the group it is grouped in, a partner may hide it: accepted. A partner
+    # elsewhere, or an occluded flag, does not excuse an estimate in plain view.
+    from hmtt.highlevel.interactions import InteractionState
+
+    def run(partner=None, occluded=False, group_box=None):
+        cfg = HighLevelConfig()
+        e0, first, frame, _, bg = _case()
+        t = HighLevelTracker(cfg)
+        t._roi = t._roi_border = np.ones((H, W), bool)
+        h = _HLT(1, False, e0, e0.bounding_box(), 0, pool=ModelPool(cfg.appearance))
+        hists = target_histograms(first, e0, cfg=cfg.appearance)
+        h.pool.select(np.linspace(1.0, 0.0, hists.shape[0]))
+        for _ in range(3):
+            h.pool.update({f: hists[f] for f in h.pool.features})
+        t._hlts[1] = h
+        if partner is not None:
+            t._hlts[2] = _HLT(2, False, partner, partner.bounding_box(), 0)
+            h.interaction = InteractionState(grouping=frozenset({2}))
+        if group_box is not None:
+            t._hlts[3] = _HLT(3, True, e0, group_box, 0)
+            h.interaction = InteractionState(group=3, grouped_with=frozenset({2}))
+        h.occluded = occluded
+        t._frame = 1
+        t._appearance_track(h, frame, np.zeros((H, W), bool), bg)
+        return h
+
+    from hmtt.geometry import Box
+
+    assert not run().tracked
+    assert not run(occluded=True).tracked
+    away = Ellipse(20.0, 60.0, 60, 30, np.pi / 2)
+    assert not run(partner=away).tracked
+    assert not run(partner=away, occluded=True).tracked
+    assert run(partner=away, group_box=Box(50, 20, 50, 80)).tracked  # inside its group's box
+    assert not run(partner=away, group_box=Box(100, 20, 50, 80)).tracked
+
+
+def test_a_target_may_be_hidden_only_inside_a_partner_or_its_group():
+    from hmtt.geometry import Box
+    from hmtt.highlevel.interactions import InteractionState
+
+    t = HighLevelTracker()
+    up = np.pi / 2
+    h = _HLT(1, False, Ellipse(50.0, 50.0, 40, 16, up), Box(42, 30, 16, 40), 0)
+    t._hlts = {1: h, 2: _HLT(2, False, Ellipse(80.0, 50.0, 40, 16, up), Box(72, 30, 16, 40), 0),
+               3: _HLT(3, True, Ellipse(65.0, 50.0, 40, 40, 0.0), Box(40, 30, 50, 40), 0)}
+    at = lambda x: Ellipse(x, 50.0, 40, 16, up)  # noqa: E731
+    assert not t._may_be_hidden(h, at(80.0))  # no partners at all
+    h.interaction = InteractionState(grouping=frozenset({2}))
+    assert t._may_be_hidden(h, at(80.0)) and t._may_be_hidden(h, at(73.0))  # in 2's ellipse
+    assert not t._may_be_hidden(h, at(71.0))  # 9 px left of 2's centre: outside its 8 px half-width
+    h.interaction = InteractionState(group=3, grouped_with=frozenset({2}))
+    assert t._may_be_hidden(h, at(45.0)) and not t._may_be_hidden(h, at(95.0))

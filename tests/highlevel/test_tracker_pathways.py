@@ -556,3 +556,73 @@ def test_a_removed_target_is_forgotten_by_its_partners():
     assert 2 not in t._hlts and 2 not in t._interactions
     assert t._interactions[1].grouping == frozenset({3})
     assert t._interactions[3].splitting == frozenset()
+
+
+def test_algorithm_6_counts_occluded_targets_in_the_support_map():
+    # §5.5.7.2: an occluded target is still there, behind its partner. Target 2 was lost by
+    # ABT 3 frames ago behind target 1: while it is flagged occluded (up to group_memory
+    # frames) the blob over both is refused to the single LLTs (a group's observation);
+    # lost while interacting but not (yet) flagged occluded it counts for support_memory
+    # frame(s) only, since its occlusion is inferred at the end of the frame that lost it
+    a = Ellipse(30.0, 50.0, 60, 20, np.pi / 2)
+    b = Ellipse(52.0, 50.0, 60, 20, np.pi / 2)
+    both = _rect_blob(20, 20, 42, 60)
+    cfg = HighLevelConfig()
+
+    def tracker(occluded, lost_frames, interacting=True):
+        t = _tracker_with(a, b)
+        t._hlts[1].llts, t._hlts[2].llts = {7}, {8}
+        h = t._hlts[2]
+        h.tracked, h.occluded, h.lost_frames, h.lost_interacting = (
+            False, occluded, lost_frames, interacting)
+        return t
+
+    assert tracker(True, 3).validation([both], W, H) == {0: [7, 8]}
+    assert tracker(True, cfg.group_memory).validation([both], W, H) == {0: [7, 8]}
+    assert tracker(True, cfg.group_memory + 1).validation([both], W, H) == {}
+    assert tracker(False, 3).validation([both], W, H) == {}  # one target under it
+    assert tracker(False, cfg.support_memory).validation([both], W, H) == {0: [7, 8]}
+    assert tracker(False, 1, interacting=False).validation([both], W, H) == {}  # lost alone
+    t = _tracker_with(a, b, cfg=HighLevelConfig(support_memory=0))
+    t._hlts[2].tracked, t._hlts[2].lost_frames, t._hlts[2].lost_interacting = False, 1, True
+    t._hlts[1].llts = {7}
+    assert t.validation([both], W, H) == {}
+
+
+def test_a_blob_over_targets_grouping_with_each_other_is_their_group_not_a_recovery():
+    # two upright 10x8 targets side by side 10 px apart collide (safety half-widths 6.4 px),
+    # both tracked by ABT, without observation: a new confirmed LLT on a 40x12 blob over
+    # both. Were they grouping with each other at the last frame (COL ∧ NEW PRT), the blob is
+    # their collision zone: a group tracker with both (§5.5.2), even when appearance
+    # association would give it to one of them (here it would: _recover is made to answer
+    # target 1). Were they not, recovery takes it.
+    from hmtt.highlevel.interactions import InteractionState
+
+    image = np.zeros((H, W, 3), np.uint8)
+    wide = _rect_blob(40, 40, 40, 12)
+    up = np.pi / 2
+    for grouping, expect_group in ((True, True), (False, False)):
+        llt = _confirmed_llt_on(wide)
+        t = _scene_tracker(Ellipse(54.5, 45.5, 10, 8, up), Ellipse(64.5, 45.5, 10, 8, up))
+        if grouping:
+            t._interactions = {1: InteractionState(grouping=frozenset({2})),
+                               2: InteractionState(grouping=frozenset({1}))}
+        t._recover = lambda *args: 1
+        assert t._over_grouping(wide.mask, W, H) is grouping
+        t._new_confirmed_llt(llt, image, None, [])
+        groups = [g for g in t._hlts.values() if g.is_group]
+        if expect_group:
+            assert len(groups) == 1 and groups[0].members == {1, 2}
+            assert t._llt_owner[llt.track_id] == groups[0].hlt_id
+        else:
+            assert groups == [] and t._llt_owner[llt.track_id] == 1
+    # grouping, but with a target that is not under the blob: no collision zone of them
+    t = _scene_tracker(Ellipse(54.5, 45.5, 10, 8, up), Ellipse(64.5, 45.5, 10, 8, up))
+    t._interactions = {1: InteractionState(grouping=frozenset({3})),
+                       2: InteractionState(grouping=frozenset({1}))}
+    assert not t._over_grouping(wide.mask, W, H)
+    # one of them lost (not tracked): only one tracked target under the blob
+    t._interactions = {1: InteractionState(grouping=frozenset({2})),
+                       2: InteractionState(grouping=frozenset({1}))}
+    t._hlts[2].tracked = False
+    assert not t._over_grouping(wide.mask, W, H)
