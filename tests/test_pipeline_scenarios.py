@@ -174,7 +174,7 @@ def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
 
 def test_caviar_crossing_keeps_the_identities_of_2_and_3(shared_data):
     # CAVIAR EnterExitCrossingPaths1front: ids 2 and 3 cross at frames 253-271 (issue 4).
-    # Measured: each keeps one HLT (ids [1] and [2]), IDSW 0, MOTA 0.075, IDF1 0.458.
+    # Measured: each keeps one HLT (ids [1] and [2]), IDSW 0, MOTA 0.054, IDF1 0.440.
     from pathlib import Path
 
     from hmtt.datasets import open_sequence

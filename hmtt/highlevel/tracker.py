@@ -256,14 +256,17 @@ class HighLevelTracker:
         validated for which LLTs. An observation covering two or more tracked targets is
         validated only for group LLTs (never for a single target's); one covering one target
         or fewer is not validated for a group's LLTs. The support map holds the tracked
-        targets and the occluded ones (§5.5.7.2: an occluded target is still there, behind
-        its partner; it counts while its status holds, up to ``group_memory`` frames), and a
-        target ABT lost while interacting for ``support_memory`` frames (its occlusion is
-        inferred at the end of the frame that lost it)."""
+        targets; the occluded members of a group tracker, lost by ABT (§5.5.7.2: the
+        target is still there, behind its partners; it counts while its status holds, up to
+        ``group_memory`` frames); and, for ``support_memory`` frames, a target ABT lost while
+        interacting (its occlusion is inferred at the end of the frame that lost it). An
+        occluded target outside any group does not count: its last position goes stale,
+        and would refuse the blob of whoever walks there to that person's LLT."""
         out: dict[int, list[int]] = {}
         cfg = self.config
         singles = [h for h in self._hlts.values() if not h.is_group and (
-            h.tracked or (h.occluded and h.lost_frames <= cfg.group_memory)
+            h.tracked
+            or (h.occluded and h.interaction.is_grouped and h.lost_frames <= cfg.group_memory)
             or (h.lost_interacting and h.lost_frames <= cfg.support_memory))]
         for j, blob in enumerate(observations):
             under = self._targets_under(blob.mask, singles, width, height)

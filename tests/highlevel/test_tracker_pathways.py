@@ -558,28 +558,35 @@ def test_a_removed_target_is_forgotten_by_its_partners():
     assert t._interactions[3].splitting == frozenset()
 
 
-def test_algorithm_6_counts_occluded_targets_in_the_support_map():
-    # §5.5.7.2: an occluded target is still there, behind its partner. Target 2 was lost by
-    # ABT 3 frames ago behind target 1: while it is flagged occluded (up to group_memory
-    # frames) the blob over both is refused to the single LLTs (a group's observation);
-    # lost while interacting but not (yet) flagged occluded it counts for support_memory
-    # frame(s) only, since its occlusion is inferred at the end of the frame that lost it
+def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
+    # §5.5.7.2: an occluded target is still there, behind its partners. Target 2 was lost
+    # by ABT 3 frames ago behind target 1, both grouped in group tracker 3: while it is
+    # flagged occluded (up to group_memory frames) the blob over both is refused to the
+    # single LLTs (it is the group's observation). Occluded outside any group, its last
+    # position goes stale: it does not count. Lost while interacting but not (yet) flagged
+    # occluded it counts for support_memory frame(s) only, since its occlusion is inferred
+    # at the end of the frame that lost it
+    from hmtt.highlevel.interactions import InteractionState
+
     a = Ellipse(30.0, 50.0, 60, 20, np.pi / 2)
     b = Ellipse(52.0, 50.0, 60, 20, np.pi / 2)
     both = _rect_blob(20, 20, 42, 60)
     cfg = HighLevelConfig()
 
-    def tracker(occluded, lost_frames, interacting=True):
+    def tracker(occluded, lost_frames, interacting=True, grouped=True):
         t = _tracker_with(a, b)
         t._hlts[1].llts, t._hlts[2].llts = {7}, {8}
         h = t._hlts[2]
         h.tracked, h.occluded, h.lost_frames, h.lost_interacting = (
             False, occluded, lost_frames, interacting)
+        if grouped:
+            h.interaction = InteractionState(group=3, grouped_with=frozenset({1}))
         return t
 
     assert tracker(True, 3).validation([both], W, H) == {0: [7, 8]}
     assert tracker(True, cfg.group_memory).validation([both], W, H) == {0: [7, 8]}
     assert tracker(True, cfg.group_memory + 1).validation([both], W, H) == {}
+    assert tracker(True, 3, grouped=False).validation([both], W, H) == {}
     assert tracker(False, 3).validation([both], W, H) == {}  # one target under it
     assert tracker(False, cfg.support_memory).validation([both], W, H) == {0: [7, 8]}
     assert tracker(False, 1, interacting=False).validation([both], W, H) == {}  # lost alone
