@@ -86,6 +86,10 @@ class Box:
     def area(self) -> float:
         return self.w * self.h
 
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the point ``(x, y)`` lies in the box, edges included."""
+        return self.x <= x <= self.x + self.w and self.y <= y <= self.y + self.h
+
     def to_polygon(self) -> "Polygon":
         x1, y1, x2, y2 = self.xyxy
         return Polygon(((x1, y1), (x2, y1), (x2, y2), (x1, y2)))

@@ -35,8 +35,8 @@ class HighLevelConfig:
     merge_scale: float = 1.25  # a fragment's centre must lie inside the predicted ellipse scaled by this (default)
     min_hlt_area: float = 0.002  # an HLT is instantiated only for a blob of at least this share of the image area (§5.5.2, default)
     abt_min_foreground: float = 0.1  # ABT estimate of a non-occluded target needs this foreground share under its ellipse (motion cue, §5.5.6.3, default)
-    group_memory: int = 50  # frames a single HLT lost while interacting still counts under a new blob for group instantiation (§5.5.2, default)
-    support_memory: int = 1  # frames a single HLT lost by ABT while interacting still counts in Algorithm 6's support map before its occlusion is inferred (an occluded group member counts up to group_memory; §5.5.9.1, default)
+    group_memory: int = 50  # frames a single HLT lost while interacting still counts under a new blob for group instantiation, and an occluded group member in Algorithm 6's support map (§5.5.2, §5.5.9.1, default)
+    support_memory: int = 1  # frames any single HLT lost by ABT while interacting still counts in Algorithm 6's support map (hidden as blobs merge, before a group holds it or it is flagged occluded; §5.5.9.1, default)
     reselect_every: int = 5  # feature selection (all 49 features) every this many appearance updates; pool models every update (§5.5.4, default)
     split_confirm_frames: int = 3  # a splitting event is reported, dated at its first frame, once the split has lasted this many frames; back in the same group sooner (the group's observation flickered), neither it nor the new grouped event is reported (event stream only; 1: every change of state, default)
 

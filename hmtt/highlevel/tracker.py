@@ -258,16 +258,13 @@ class HighLevelTracker:
         or fewer is not validated for a group's LLTs. The support map holds the tracked
         targets; the occluded members of a group tracker, lost by ABT (§5.5.7.2: the
         target is still there, behind its partners; it counts while its status holds, up to
-        ``group_memory`` frames); and, for ``support_memory`` frames, a target ABT lost while
-        interacting (its occlusion is inferred at the end of the frame that lost it). An
-        occluded target outside any group does not count: its last position goes stale,
-        and would refuse the blob of whoever walks there to that person's LLT."""
+        ``group_memory`` frames); and, for ``support_memory`` frames, any target ABT lost
+        while interacting (one hidden as the blobs merge, before a group tracker holds it
+        or before it is flagged occluded). An occluded target outside any group does not
+        count: its last position goes stale, and would refuse the blob of whoever walks
+        there to that person's LLT."""
         out: dict[int, list[int]] = {}
-        cfg = self.config
-        singles = [h for h in self._hlts.values() if not h.is_group and (
-            h.tracked
-            or (h.occluded and h.interaction.is_grouped and h.lost_frames <= cfg.group_memory)
-            or (h.lost_interacting and h.lost_frames <= cfg.support_memory))]
+        singles = [h for h in self._hlts.values() if self._in_support_map(h)]
         for j, blob in enumerate(observations):
             under = self._targets_under(blob.mask, singles, width, height)
             if len(under) >= 2:
@@ -277,6 +274,15 @@ class HighLevelTracker:
             if refuse:
                 out[j] = sorted(refuse)
         return out
+
+    def _in_support_map(self, h: _HLT) -> bool:
+        """Whether single target ``h`` counts in Algorithm 6's support map (see
+        :meth:`validation`)."""
+        cfg = self.config
+        return not h.is_group and (
+            h.tracked
+            or (h.occluded and self._group_of(h) is not None and h.lost_frames <= cfg.group_memory)
+            or (h.lost_interacting and h.lost_frames <= cfg.support_memory))
 
     def _targets_under(self, mask: Mask, hlts, width: int, height: int) -> list[int]:
         """Tracked targets whose predicted ellipse is covered by ``mask`` for at least the
@@ -486,7 +492,7 @@ class HighLevelTracker:
             return  # an HLT needs an observation at least partly inside the ROI (§5.5.7.3)
         # (a) identity recovery: an existing single HLT without observation near this LLT,
         # whose shape and appearance agree (§5.5.8) -- unless the LLT lies over targets
-        # that were grouping with one another: a collision zone, whose LLT is a group
+        # that were interacting with one another: a collision zone, whose LLT is a group
         # tracker (b); the thesis recovers only targets not colliding with the candidate
         target = None if self._over_grouping(mask, ww, hh) else self._recover(t, image, mask)
         if target is not None:
@@ -557,17 +563,21 @@ class HighLevelTracker:
             self._reveal_group(parent, h, image, foreground, events)
 
     def _over_grouping(self, mask: Mask, width: int, height: int) -> bool:
-        """Whether a new LLT's blob covers (Algorithm 6's support share) two or more tracked
-        single targets each of which was grouping (COL ∧ NEW PRT, §5.5.7.1) with another of
-        them at the last frame: the blob is their collision zone (§5.5.2), not a target to
-        recover (§5.5.8 recovers lost targets that do not collide with the candidate)."""
-        singles = [h for h in self._hlts.values() if not h.is_group and h.tracked]
+        """Whether a new LLT's blob covers (Algorithm 6's support share) two or more targets
+        of the support map (:meth:`_in_support_map`: tracked, occluded in a group, or just
+        lost while interacting) each of which was interacting (§5.5.7.1: grouping, grouped
+        or splitting) with another of them at the last frame: the blob is their collision
+        zone (§5.5.2), for a group tracker (a new one, or their group continuing), not a
+        target to recover (§5.5.8 recovers lost targets that do not collide with the
+        candidate)."""
+        singles = [h for h in self._hlts.values() if self._in_support_map(h)]
         under = self._targets_under(mask, singles, width, height)
         if len(under) < 2:
             return False
         states = self._interactions
-        return all(i in states and any(o in states[i].grouping for o in under if o != i)
-                   for i in under)
+        return all(i in states and any(
+            o in states[i].grouping | states[i].grouped_with | states[i].splitting
+            for o in under if o != i) for i in under)
 
     def _split_parent(self, t, mask: Mask) -> int | None:
         """The single HLT in MBT (now or until at most ``split_abt_frames`` ago) this
@@ -618,10 +628,9 @@ class HighLevelTracker:
     def _parts_under(self, h: _HLT) -> int:
         """LLTs (tentative or confirmed) of no other HLT whose centre lies in ``h``'s last
         observed box: two or more where its blob was are the parts of a split."""
-        x0, y0, w, hh = h.box.xywh
         return sum(1 for lid, t in self._live_llts.items()
                    if self._llt_owner.get(lid, h.hlt_id) == h.hlt_id
-                   and x0 <= t.ellipse.cx <= x0 + w and y0 <= t.ellipse.cy <= y0 + hh)
+                   and h.box.contains(t.ellipse.cx, t.ellipse.cy))
 
     @staticmethod
     def _side_by_side(a: Mask, b: Mask | None) -> bool:
@@ -700,8 +709,8 @@ class HighLevelTracker:
 
     def _in_foreign_group(self, hid: int, x: float, y: float) -> bool:
         """Whether a group tracker that ``hid`` is not a member of holds the point in its box."""
-        return any(g.is_group and hid not in g.members and g.box.x <= x <= g.box.x + g.box.w
-                   and g.box.y <= y <= g.box.y + g.box.h for g in self._hlts.values())
+        return any(g.is_group and hid not in g.members and g.box.contains(x, y)
+                   for g in self._hlts.values())
 
     def _covered_target(self, under: list[int], parts: bool | None = None) -> int | None:
         """The one single target under the new LLT's blob (its predicted ellipse covered for
@@ -997,14 +1006,17 @@ class HighLevelTracker:
         estimate (§5.5.6.3) even while it interacts or is flagged occluded: an estimate that
         ran off its partners into a look-alike background is not a hidden target."""
         x, y = e.cx, e.cy
-        gid = h.interaction.group
-        g = self._hlts.get(gid) if gid is not None else None
-        if g is not None:
-            b = g.box
-            if b.x <= x <= b.x + b.w and b.y <= y <= b.y + b.h:
-                return True
+        g = self._group_of(h)
+        if g is not None and g.box.contains(x, y):
+            return True
         return any(float(p.ellipse.normalised_radius2(x, y)) <= 1.0
                    for p in self._partners(h) if not p.is_group)
+
+    def _group_of(self, h: _HLT) -> "_HLT | None":
+        """The group tracker ``h`` is grouped in by its interaction state, if it still
+        exists (a group dropped this frame leaves its id in the members' states)."""
+        g = self._hlts.get(h.interaction.group) if h.interaction.group is not None else None
+        return g if g is not None and g.is_group else None
 
     @staticmethod
     def _lose(h: _HLT) -> None:
@@ -1026,8 +1038,7 @@ class HighLevelTracker:
         for hid, h in singles.items():
             over_group[hid] = None
             for gid, g in sorted(groups.items()):
-                b = g.box
-                if b.x <= h.ellipse.cx <= b.x + b.w and b.y <= h.ellipse.cy <= b.y + b.h:
+                if g.box.contains(h.ellipse.cx, h.ellipse.cy):
                     over_group[hid] = gid
                     break
         facts = SceneFacts(collisions, over_group,

@@ -19,6 +19,9 @@ def test_box_conversions():
     e = b.to_ellipse()
     assert (e.major, e.minor, e.angle) == (6.0, 4.0, math.pi / 2)
     assert b.clip(11, 100) == Box(8.0, 17.0, 3.0, 6.0)
+    # contains: edges included (x in [8, 12], y in [17, 23])
+    assert b.contains(8, 17) and b.contains(12, 23) and b.contains(10.5, 20)
+    assert not b.contains(7.99, 20) and not b.contains(10, 23.01)
 
 
 def test_box_rejects_negative_and_nan():

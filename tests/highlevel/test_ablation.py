@@ -153,11 +153,16 @@ def test_a_target_may_be_hidden_only_inside_a_partner_or_its_group():
     up = np.pi / 2
     h = _HLT(1, False, Ellipse(50.0, 50.0, 40, 16, up), Box(42, 30, 16, 40), 0)
     t._hlts = {1: h, 2: _HLT(2, False, Ellipse(80.0, 50.0, 40, 16, up), Box(72, 30, 16, 40), 0),
-               3: _HLT(3, True, Ellipse(65.0, 50.0, 40, 40, 0.0), Box(40, 30, 50, 40), 0)}
+               3: _HLT(3, True, Ellipse(65.0, 50.0, 40, 40, 0.0), Box(40, 30, 50, 40), 0),
+               4: _HLT(4, True, Ellipse(110.0, 50.0, 40, 40, 0.0), Box(92, 30, 26, 40), 0)}
     at = lambda x: Ellipse(x, 50.0, 40, 16, up)  # noqa: E731
     assert not t._may_be_hidden(h, at(80.0))  # no partners at all
     h.interaction = InteractionState(grouping=frozenset({2}))
     assert t._may_be_hidden(h, at(80.0)) and t._may_be_hidden(h, at(73.0))  # in 2's ellipse
     assert not t._may_be_hidden(h, at(71.0))  # 9 px left of 2's centre: outside its 8 px half-width
     h.interaction = InteractionState(group=3, grouped_with=frozenset({2}))
+    # in its own group's box only: group 4's box holds x = 95, but it is not grouped there
     assert t._may_be_hidden(h, at(45.0)) and not t._may_be_hidden(h, at(95.0))
+    # a group dropped this frame (its id left in the state): only the partners' ellipses
+    h.interaction = InteractionState(group=99, grouped_with=frozenset({2}))
+    assert not t._may_be_hidden(h, at(45.0)) and t._may_be_hidden(h, at(80.0))

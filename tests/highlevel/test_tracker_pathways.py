@@ -573,9 +573,12 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
     both = _rect_blob(20, 20, 42, 60)
     cfg = HighLevelConfig()
 
-    def tracker(occluded, lost_frames, interacting=True, grouped=True):
+    def tracker(occluded, lost_frames, interacting=True, grouped=True, group_alive=True):
         t = _tracker_with(a, b)
         t._hlts[1].llts, t._hlts[2].llts = {7}, {8}
+        if group_alive:  # group tracker 3 with LLT 9
+            t._hlts[3] = _HLT(3, True, Ellipse(41.0, 50.0, 60, 42, np.pi / 2),
+                              Box(20, 20, 42, 60), 0, llts={9})
         h = t._hlts[2]
         h.tracked, h.occluded, h.lost_frames, h.lost_interacting = (
             False, occluded, lost_frames, interacting)
@@ -585,11 +588,14 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
 
     assert tracker(True, 3).validation([both], W, H) == {0: [7, 8]}
     assert tracker(True, cfg.group_memory).validation([both], W, H) == {0: [7, 8]}
-    assert tracker(True, cfg.group_memory + 1).validation([both], W, H) == {}
-    assert tracker(True, 3, grouped=False).validation([both], W, H) == {}
-    assert tracker(False, 3).validation([both], W, H) == {}  # one target under it
+    assert tracker(True, cfg.group_memory + 1).validation([both], W, H) == {0: [9]}
+    assert tracker(True, 3, grouped=False).validation([both], W, H) == {0: [9]}
+    # its group was dropped this frame: the id left in its state names no group
+    assert tracker(True, 3, group_alive=False).validation([both], W, H) == {}
+    # one target under it: refused to the group's LLT
+    assert tracker(False, cfg.support_memory + 1).validation([both], W, H) == {0: [9]}
     assert tracker(False, cfg.support_memory).validation([both], W, H) == {0: [7, 8]}
-    assert tracker(False, 1, interacting=False).validation([both], W, H) == {}  # lost alone
+    assert tracker(False, 1, interacting=False).validation([both], W, H) == {0: [9]}  # lost alone
     t = _tracker_with(a, b, cfg=HighLevelConfig(support_memory=0))
     t._hlts[2].tracked, t._hlts[2].lost_frames, t._hlts[2].lost_interacting = False, 1, True
     t._hlts[1].llts = {7}
@@ -599,7 +605,7 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
 def test_a_blob_over_targets_grouping_with_each_other_is_their_group_not_a_recovery():
     # two upright 10x8 targets side by side 10 px apart collide (safety half-widths 6.4 px),
     # both tracked by ABT, without observation: a new confirmed LLT on a 40x12 blob over
-    # both. Were they grouping with each other at the last frame (COL ∧ NEW PRT), the blob is
+    # both. Were they interacting (here: grouping, COL ∧ NEW PRT) at the last frame, the blob is
     # their collision zone: a group tracker with both (§5.5.2), even when appearance
     # association would give it to one of them (here it would: _recover is made to answer
     # target 1). Were they not, recovery takes it.
@@ -628,8 +634,20 @@ def test_a_blob_over_targets_grouping_with_each_other_is_their_group_not_a_recov
     t._interactions = {1: InteractionState(grouping=frozenset({3})),
                        2: InteractionState(grouping=frozenset({1}))}
     assert not t._over_grouping(wide.mask, W, H)
-    # one of them lost (not tracked): only one tracked target under the blob
-    t._interactions = {1: InteractionState(grouping=frozenset({2})),
-                       2: InteractionState(grouping=frozenset({1}))}
+    # members of one group (grouped with each other, or splitting from each other since
+    # their group lost its observation) are interacting too
+    t._interactions = {1: InteractionState(group=9, grouped_with=frozenset({2})),
+                       2: InteractionState(group=9, grouped_with=frozenset({1}))}
+    assert t._over_grouping(wide.mask, W, H)
+    t._interactions = {1: InteractionState(splitting=frozenset({2})),
+                       2: InteractionState(splitting=frozenset({1}))}
+    assert t._over_grouping(wide.mask, W, H)
+    # one of them just lost by ABT while interacting (hidden as the blobs merge) still counts
+    # (Algorithm 6's support map, support_memory frames); lost alone, or longer ago, not
     t._hlts[2].tracked = False
+    t._hlts[2].lost_frames, t._hlts[2].lost_interacting = 1, True
+    assert t._over_grouping(wide.mask, W, H)
+    t._hlts[2].lost_interacting = False
+    assert not t._over_grouping(wide.mask, W, H)
+    t._hlts[2].lost_frames, t._hlts[2].lost_interacting = HighLevelConfig().support_memory + 1, True
     assert not t._over_grouping(wide.mask, W, H)
