@@ -285,8 +285,8 @@ class HighLevelTracker:
             or (h.lost_interacting and h.lost_frames <= cfg.support_memory))
 
     def _targets_under(self, mask: Mask, hlts, width: int, height: int) -> list[int]:
-        """Tracked targets whose predicted ellipse is covered by ``mask`` for at least the
-        support share (the support-map count of Algorithm 6)."""
+        """Those of the single targets ``hlts`` whose predicted ellipse is covered by
+        ``mask`` for at least the support share (the support-map count of Algorithm 6)."""
         under = []
         bb = mask.bounding_box()
         for h in hlts:
@@ -490,20 +490,26 @@ class HighLevelTracker:
         in_roi, in_border = self._fractions(t.ellipse, mask)
         if in_roi <= 0:
             return  # an HLT needs an observation at least partly inside the ROI (§5.5.7.3)
+        # targets under the blob, one pass for both uses below: those of Algorithm 6's
+        # support map, and for group instantiation the tracked ones and those lost a few
+        # frames ago while interacting (an ABT that lost its target inside a group is still
+        # in the group; one lost alone, often a fragment, may be anywhere and makes no group)
+        def for_group(h: _HLT) -> bool:
+            return h.tracked or (h.lost_interacting and h.lost_frames <= cfg.group_memory)
+
+        singles = [h for h in self._hlts.values() if not h.is_group and (
+            for_group(h) or self._in_support_map(h))]
+        covered = self._targets_under(mask, singles, ww, hh)
         # (a) identity recovery: an existing single HLT without observation near this LLT,
         # whose shape and appearance agree (§5.5.8) -- unless the LLT lies over targets
         # that were interacting with one another: a collision zone, whose LLT is a group
         # tracker (b); the thesis recovers only targets not colliding with the candidate
-        target = None if self._over_grouping(mask, ww, hh) else self._recover(t, image, mask)
+        zone = self._interacting([i for i in covered if self._in_support_map(self._hlts[i])])
+        target = None if zone else self._recover(t, image, mask)
         if target is not None:
             self._attach(self._hlts[target], t, image, foreground)
             return
-        # targets under the blob: tracked ones and those lost a few frames ago while
-        # interacting (an ABT that lost its target inside a group is still in the group; one
-        # lost alone, often a fragment, may be anywhere and makes no group)
-        singles = [h for h in self._hlts.values() if not h.is_group and (
-            h.tracked or (h.lost_interacting and h.lost_frames <= cfg.group_memory))]
-        under = self._targets_under(mask, singles, ww, hh)
+        under = [i for i in covered if for_group(self._hlts[i])]
         colliding = self._colliding(under)
         parts = self._parts_of_one(under, colliding)
         # (b) over a collision zone of two or more targets: a group tracker (§5.5.2); an
@@ -562,16 +568,13 @@ class HighLevelTracker:
         if parent is not None:
             self._reveal_group(parent, h, image, foreground, events)
 
-    def _over_grouping(self, mask: Mask, width: int, height: int) -> bool:
-        """Whether a new LLT's blob covers (Algorithm 6's support share) two or more targets
-        of the support map (:meth:`_in_support_map`: tracked, occluded in a group, or just
-        lost while interacting) each of which was interacting (§5.5.7.1: grouping, grouped
-        or splitting) with another of them at the last frame: the blob is their collision
-        zone (§5.5.2), for a group tracker (a new one, or their group continuing), not a
-        target to recover (§5.5.8 recovers lost targets that do not collide with the
-        candidate)."""
-        singles = [h for h in self._hlts.values() if self._in_support_map(h)]
-        under = self._targets_under(mask, singles, width, height)
+    def _interacting(self, under: list[int]) -> bool:
+        """Whether the targets ``under`` a new LLT's blob -- those of the support map
+        (:meth:`_in_support_map`: tracked, occluded in a group, or just lost while
+        interacting) -- are two or more, each interacting (§5.5.7.1: grouping, grouped or
+        splitting) with another of them at the last frame: the blob is their collision zone
+        (§5.5.2), for a group tracker (a new one, or their group continuing), not a target
+        to recover (§5.5.8 recovers lost targets that do not collide with the candidate)."""
         if len(under) < 2:
             return False
         states = self._interactions

@@ -602,6 +602,13 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
     assert t.validation([both], W, H) == {}
 
 
+def _zone(t, blob):
+    """Whether ``blob`` is a collision zone of interacting targets of the support map (the
+    test that comes before recovery in _new_confirmed_llt)."""
+    support = [h for h in t._hlts.values() if t._in_support_map(h)]
+    return t._interacting(t._targets_under(blob.mask, support, W, H))
+
+
 def test_a_blob_over_targets_grouping_with_each_other_is_their_group_not_a_recovery():
     # two upright 10x8 targets side by side 10 px apart collide (safety half-widths 6.4 px),
     # both tracked by ABT, without observation: a new confirmed LLT on a 40x12 blob over
@@ -621,7 +628,7 @@ def test_a_blob_over_targets_grouping_with_each_other_is_their_group_not_a_recov
             t._interactions = {1: InteractionState(grouping=frozenset({2})),
                                2: InteractionState(grouping=frozenset({1}))}
         t._recover = lambda *args: 1
-        assert t._over_grouping(wide.mask, W, H) is grouping
+        assert _zone(t, wide) is grouping
         t._new_confirmed_llt(llt, image, None, [])
         groups = [g for g in t._hlts.values() if g.is_group]
         if expect_group:
@@ -633,21 +640,21 @@ def test_a_blob_over_targets_grouping_with_each_other_is_their_group_not_a_recov
     t = _scene_tracker(Ellipse(54.5, 45.5, 10, 8, up), Ellipse(64.5, 45.5, 10, 8, up))
     t._interactions = {1: InteractionState(grouping=frozenset({3})),
                        2: InteractionState(grouping=frozenset({1}))}
-    assert not t._over_grouping(wide.mask, W, H)
+    assert not _zone(t, wide)
     # members of one group (grouped with each other, or splitting from each other since
     # their group lost its observation) are interacting too
     t._interactions = {1: InteractionState(group=9, grouped_with=frozenset({2})),
                        2: InteractionState(group=9, grouped_with=frozenset({1}))}
-    assert t._over_grouping(wide.mask, W, H)
+    assert _zone(t, wide)
     t._interactions = {1: InteractionState(splitting=frozenset({2})),
                        2: InteractionState(splitting=frozenset({1}))}
-    assert t._over_grouping(wide.mask, W, H)
+    assert _zone(t, wide)
     # one of them just lost by ABT while interacting (hidden as the blobs merge) still counts
     # (Algorithm 6's support map, support_memory frames); lost alone, or longer ago, not
     t._hlts[2].tracked = False
     t._hlts[2].lost_frames, t._hlts[2].lost_interacting = 1, True
-    assert t._over_grouping(wide.mask, W, H)
+    assert _zone(t, wide)
     t._hlts[2].lost_interacting = False
-    assert not t._over_grouping(wide.mask, W, H)
+    assert not _zone(t, wide)
     t._hlts[2].lost_frames, t._hlts[2].lost_interacting = HighLevelConfig().support_memory + 1, True
-    assert not t._over_grouping(wide.mask, W, H)
+    assert not _zone(t, wide)
