@@ -13,8 +13,8 @@ from hmtt.evaluate.config import EvalConfig
 from hmtt.pipeline import run_hmtt, with_low_level
 
 
-def _run(scenario, n_frames, config=None):
-    scene = synth.generate(scenario, seed=0, n_frames=n_frames)
+def _run(scenario, n_frames, config=None, seed=0):
+    scene = synth.generate(scenario, seed=seed, n_frames=n_frames)
     out = run_hmtt(scene, quiet=True, config=config)
     s = score(scene.ground_truth(), with_low_level(out.result, out.low_level), EvalConfig())
     per = {p["target"]: p for p in s.to_json_dict()["trajectory"]["per_target"]}
@@ -153,6 +153,22 @@ def test_pf_crossing_identities_through_the_complete_occlusion():
         assert ev[kind]["spurious"] == 0 and ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
 
 
+def test_pf_crossing_seed_1_splits_when_the_hidden_target_reappears():
+    # seed 1: the merged blob of the group misses one frame (152: target 1's legs, a
+    # fragment HLT, join it), so the members' states turn splitting (GR(¬OB)). The hidden
+    # target is still a member of the live group tracker, so it stays in Algorithm 6's
+    # support map and the group's LLT keeps the next blobs over both: the split is found
+    # when target 2 reappears (ground truth 165; measured 165), not when the observation
+    # flickered (152, before). Target 1's leg fragments make spurious events here, so only
+    # the matched ones are asserted
+    out, d, per = _run("pf-crossing", 180, seed=1)
+    assert per[1]["permanently_broken"] == 0 and per[2]["permanently_broken"] == 0
+    ev = d["events"]["per_kind"]
+    for kind in ("grouped", "splitting"):
+        assert ev[kind]["matched"] == ev[kind]["annotated"] == 2, (kind, ev[kind])
+        assert ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
+
+
 def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
     from hmtt.annotations import Source, TargetRecord, attrs
     from hmtt.geometry import Box
@@ -174,7 +190,7 @@ def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
 
 def test_caviar_crossing_keeps_the_identities_of_2_and_3(shared_data):
     # CAVIAR EnterExitCrossingPaths1front: ids 2 and 3 cross at frames 253-271 (issue 4).
-    # Measured: each keeps one HLT (ids [1] and [2]), IDSW 0, MOTA 0.054, IDF1 0.440.
+    # Measured: each keeps one HLT (ids [1] and [2]), IDSW 0, MOTA 0.075, IDF1 0.457.
     from pathlib import Path
 
     from hmtt.datasets import open_sequence

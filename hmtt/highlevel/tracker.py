@@ -256,8 +256,9 @@ class HighLevelTracker:
         validated for which LLTs. An observation covering two or more tracked targets is
         validated only for group LLTs (never for a single target's); one covering one target
         or fewer is not validated for a group's LLTs. The support map holds the tracked
-        targets; the occluded members of a group tracker, lost by ABT (§5.5.7.2: the
-        target is still there, behind its partners; it counts while its status holds, up to
+        targets; the occluded members of a live group tracker, lost by ABT, grouped in it or
+        already splitting from it as the group missed an observation (§5.5.7.2: the target
+        is still there, behind its partners; it counts while its status holds, up to
         ``group_memory`` frames); and, for ``support_memory`` frames, any target ABT lost
         while interacting (one hidden as the blobs merge, before a group tracker holds it
         or before it is flagged occluded). An occluded target outside any group does not
@@ -281,7 +282,7 @@ class HighLevelTracker:
         cfg = self.config
         return not h.is_group and (
             h.tracked
-            or (h.occluded and self._group_of(h) is not None and h.lost_frames <= cfg.group_memory)
+            or (h.occluded and self._member_of(h) is not None and h.lost_frames <= cfg.group_memory)
             or (h.lost_interacting and h.lost_frames <= cfg.support_memory))
 
     def _targets_under(self, mask: Mask, hlts, width: int, height: int) -> list[int]:
@@ -1014,6 +1015,16 @@ class HighLevelTracker:
             return True
         return any(float(p.ellipse.normalised_radius2(x, y)) <= 1.0
                    for p in self._partners(h) if not p.is_group)
+
+    def _member_of(self, h: _HLT) -> "_HLT | None":
+        """The live group tracker that lists ``h`` among its members, grouped in it or
+        splitting from it. A hidden member's own state turns from grouped to splitting as
+        soon as the group misses one observation (GR(¬OB), §5.5.7.1), but it is still
+        behind its partners until the group tracker dissolves."""
+        for _, g in sorted(self._hlts.items()):
+            if g.is_group and h.hlt_id in g.members:
+                return g
+        return None
 
     def _group_of(self, h: _HLT) -> "_HLT | None":
         """The group tracker ``h`` is grouped in by its interaction state, if it still

@@ -560,12 +560,14 @@ def test_a_removed_target_is_forgotten_by_its_partners():
 
 def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
     # §5.5.7.2: an occluded target is still there, behind its partners. Target 2 was lost
-    # by ABT 3 frames ago behind target 1, both grouped in group tracker 3: while it is
+    # by ABT 3 frames ago behind target 1, both members of group tracker 3: while it is
     # flagged occluded (up to group_memory frames) the blob over both is refused to the
-    # single LLTs (it is the group's observation). Occluded outside any group, its last
-    # position goes stale: it does not count. Lost while interacting but not (yet) flagged
-    # occluded it counts for support_memory frame(s) only, since its occlusion is inferred
-    # at the end of the frame that lost it
+    # single LLTs (it is the group's observation). That holds too once its state turned
+    # splitting because the group missed one observation (GR(¬OB)): it is still a member
+    # of the live group tracker. Occluded outside any group, its last position goes stale:
+    # it does not count. Lost while interacting but not (yet) flagged occluded it counts for
+    # support_memory frame(s) only, since its occlusion is inferred at the end of the frame
+    # that lost it
     from hmtt.highlevel.interactions import InteractionState
 
     a = Ellipse(30.0, 50.0, 60, 20, np.pi / 2)
@@ -573,23 +575,28 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
     both = _rect_blob(20, 20, 42, 60)
     cfg = HighLevelConfig()
 
-    def tracker(occluded, lost_frames, interacting=True, grouped=True, group_alive=True):
+    def tracker(occluded, lost_frames, interacting=True, state="grouped", group_alive=True):
         t = _tracker_with(a, b)
         t._hlts[1].llts, t._hlts[2].llts = {7}, {8}
         if group_alive:  # group tracker 3 with LLT 9
-            t._hlts[3] = _HLT(3, True, Ellipse(41.0, 50.0, 60, 42, np.pi / 2),
-                              Box(20, 20, 42, 60), 0, llts={9})
+            g = _HLT(3, True, Ellipse(41.0, 50.0, 60, 42, np.pi / 2),
+                     Box(20, 20, 42, 60), 0, llts={9})
+            g.members = {1, 2} if state in ("grouped", "splitting") else {1}
+            t._hlts[3] = g
         h = t._hlts[2]
         h.tracked, h.occluded, h.lost_frames, h.lost_interacting = (
             False, occluded, lost_frames, interacting)
-        if grouped:
+        if state == "grouped":
             h.interaction = InteractionState(group=3, grouped_with=frozenset({1}))
+        elif state == "splitting":
+            h.interaction = InteractionState(splitting=frozenset({1}))
         return t
 
     assert tracker(True, 3).validation([both], W, H) == {0: [7, 8]}
     assert tracker(True, cfg.group_memory).validation([both], W, H) == {0: [7, 8]}
     assert tracker(True, cfg.group_memory + 1).validation([both], W, H) == {0: [9]}
-    assert tracker(True, 3, grouped=False).validation([both], W, H) == {0: [9]}
+    assert tracker(True, 3, state="splitting").validation([both], W, H) == {0: [7, 8]}
+    assert tracker(True, 3, state="outside").validation([both], W, H) == {0: [9]}
     # its group was dropped this frame: the id left in its state names no group
     assert tracker(True, 3, group_alive=False).validation([both], W, H) == {}
     # one target under it: refused to the group's LLT
