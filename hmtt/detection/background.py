@@ -282,8 +282,9 @@ class BackgroundModel:
     intensity_mean, intensity_std : (H, W) float32 ndarray, μ^I and σ^I of the BIM
     thresholds : Thresholds or None (None until :func:`estimate_thresholds` ran)
     kept : (H, W) float32 ndarray, share of the training window's samples the motion filter
-        kept (eq. 5.2); 1 where the model has since been absorbed or re-estimated to a mean
-        more than 3 σ away (it learnt something new there).
+        kept (eq. 5.2); 1 where the model has since been re-estimated to a mean more than
+        3 σ away (it learnt something new there over a window), 0 where it was absorbed
+        from one frame (:meth:`hmtt.detection.detector.Detector.absorb`).
         Well below the noise level (≈ 0.95) where something moved over the pixel during
         training: a ghost can only appear there (:class:`hmtt.lowlevel.ghosts.GhostMonitor`).
     """

@@ -194,7 +194,8 @@ class Detector:
         ``foreground`` pixels within 2 px of it ((H, W) bool), takes the frame's colour as
         its mean; its spread (σ, a, b; σ^I for BIM pixels) becomes the median of the other
         pixels of the same model kind, until the updating window re-estimates it from its
-        own samples (§5.3.4). Unmodelled pixels are left to their own re-modelling.
+        own samples (§5.3.4); its kept share becomes 0 (learnt from one frame, not over a
+        clean window). Unmodelled pixels are left to their own re-modelling.
         Returns the pixels changed.
         """
         if self.model is None:
@@ -226,8 +227,12 @@ class Detector:
             ref = ref if ref.any() else model.bim_mask
             imean[bim] = img[bim].mean(axis=1)
             istd[bim] = np.median(model.intensity_std[ref])
+        # one frame is no clean window: whatever it held when handed back (a person who
+        # stood on the ghost, say) leaves a ghost of its own when it goes, and that one
+        # must pass the "learnt over motion" cue too. The updating marks the pixels clean
+        # once it re-estimates them from a window of their background samples
         kept = model.kept.copy()
-        kept[bcm | bim] = 1.0
+        kept[bcm | bim] = 0.0
         new = BackgroundModel(model.kind, mean, std, a, b, imean, istd, model.cfg,
                               model.thresholds, kept)
         self.model = new

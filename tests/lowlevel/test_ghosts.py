@@ -90,7 +90,8 @@ def test_absorb_hands_a_region_back_to_the_background():
     outside[20:40, 30:40] = False
     np.testing.assert_allclose(m.std[25, 35], np.median(before.std[outside], axis=0))
     assert m.a[25, 35] == pytest.approx(float(np.median(before.a[outside])))
-    assert m.kept[25, 35] == 1.0
+    assert m.kept[25, 35] == 0.0  # learnt from one frame: a later ghost there passes the cue
+    assert m.kept[0, 0] == before.kept[0, 0]
     np.testing.assert_array_equal(m.mean[outside], before.mean[outside])  # nothing else moved
     assert det.update(frame).observations == ()
 
