@@ -159,14 +159,15 @@ def test_pf_crossing_seed_1_splits_when_the_hidden_target_reappears():
     # target is still a member of the live group tracker, so it stays in Algorithm 6's
     # support map and the group's LLT keeps the next blobs over both: the split is found
     # when target 2 reappears (ground truth 165; measured 165), not when the observation
-    # flickered (152, before). Target 1's leg fragments make spurious events here, so only
-    # the matched ones are asserted
+    # flickered (152, before; measured over these 180 frames: grouped 2/2, 1.0 frame off,
+    # splitting 2/2, 0 frames off, none spurious; target 1's leg fragments make spurious
+    # grouping events, and grouped / splitting ones later in the scene)
     out, d, per = _run("pf-crossing", 180, seed=1)
     assert per[1]["permanently_broken"] == 0 and per[2]["permanently_broken"] == 0
     ev = d["events"]["per_kind"]
     for kind in ("grouped", "splitting"):
         assert ev[kind]["matched"] == ev[kind]["annotated"] == 2, (kind, ev[kind])
-        assert ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
+        assert ev[kind]["spurious"] == 0 and ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
 
 
 def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():

@@ -1017,12 +1017,17 @@ class HighLevelTracker:
                    for p in self._partners(h) if not p.is_group)
 
     def _member_of(self, h: _HLT) -> "_HLT | None":
-        """The live group tracker that lists ``h`` among its members, grouped in it or
-        splitting from it. A hidden member's own state turns from grouped to splitting as
-        soon as the group misses one observation (GR(¬OB), §5.5.7.1), but it is still
-        behind its partners until the group tracker dissolves."""
-        for _, g in sorted(self._hlts.items()):
-            if g.is_group and h.hlt_id in g.members:
+        """The live group tracker that lists ``h`` among its members while ``h`` is grouped
+        in it or splitting from another of them. A hidden member's own state turns from
+        grouped to splitting as soon as the group misses one observation (GR(¬OB),
+        §5.5.7.1), but it is still behind its partners until the group tracker dissolves.
+        The list alone is not enough: it is rebuilt only in frames where someone is
+        grouped in the group, so a member that walked off (now single, or grouping with
+        someone else) can stay listed while the others still collide."""
+        st = h.interaction
+        for gid, g in sorted(self._hlts.items()):
+            if (g.is_group and h.hlt_id in g.members
+                    and (st.group == gid or st.splitting & g.members)):
                 return g
         return None
 

@@ -581,7 +581,7 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
         if group_alive:  # group tracker 3 with LLT 9
             g = _HLT(3, True, Ellipse(41.0, 50.0, 60, 42, np.pi / 2),
                      Box(20, 20, 42, 60), 0, llts={9})
-            g.members = {1, 2} if state in ("grouped", "splitting") else {1}
+            g.members = {1, 2} if state in ("grouped", "splitting", "stale") else {1}
             t._hlts[3] = g
         h = t._hlts[2]
         h.tracked, h.occluded, h.lost_frames, h.lost_interacting = (
@@ -590,6 +590,8 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
             h.interaction = InteractionState(group=3, grouped_with=frozenset({1}))
         elif state == "splitting":
             h.interaction = InteractionState(splitting=frozenset({1}))
+        elif state == "stale":  # still listed, but it walked off: grouping with someone else
+            h.interaction = InteractionState(grouping=frozenset({5}))
         return t
 
     assert tracker(True, 3).validation([both], W, H) == {0: [7, 8]}
@@ -597,6 +599,9 @@ def test_algorithm_6_counts_occluded_group_members_in_the_support_map():
     assert tracker(True, cfg.group_memory + 1).validation([both], W, H) == {0: [9]}
     assert tracker(True, 3, state="splitting").validation([both], W, H) == {0: [7, 8]}
     assert tracker(True, 3, state="outside").validation([both], W, H) == {0: [9]}
+    # the group's list is rebuilt only in frames where someone is grouped in it: a member
+    # that left (its state names other partners) may still be listed, and does not count
+    assert tracker(True, 3, state="stale").validation([both], W, H) == {0: [9]}
     # its group was dropped this frame: the id left in its state names no group
     assert tracker(True, 3, group_alive=False).validation([both], W, H) == {}
     # one target under it: refused to the group's LLT
