@@ -1,6 +1,8 @@
 """Scenario tests of the full hierarchical tracker (issue 4) on synthetic scenes with exact
-ground truth, with tolerance bands. Kept short (one seed, truncated scenes); the full
-figures over seeds come from ``bench/bench_tracker.py --quality`` (docs/tracking.md)."""
+ground truth, with tolerance bands. Most are short (one seed, truncated scenes);
+``test_whole_scenes_keep_every_identity_and_find_the_group_events`` runs both scenes whole
+over seeds 0-2 for the issue's identity and event figures. The rest of the figures over
+seeds come from ``bench/bench_tracker.py --quality`` (docs/tracking.md)."""
 
 from __future__ import annotations
 
@@ -153,21 +155,26 @@ def test_pf_crossing_identities_through_the_complete_occlusion():
         assert ev[kind]["spurious"] == 0 and ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
 
 
-def test_pf_crossing_seed_1_splits_when_the_hidden_target_reappears():
-    # seed 1: the merged blob of the group misses one frame (152: target 1's legs, a
-    # fragment HLT, join it), so the members' states turn splitting (GR(¬OB)). The hidden
-    # target is still a member of the live group tracker, so it stays in Algorithm 6's
-    # support map and the group's LLT keeps the next blobs over both: the split is found
-    # when target 2 reappears (ground truth 165; measured 165), not when the observation
-    # flickered (152, before; measured over these 180 frames: grouped 2/2, 1.0 frame off,
-    # splitting 2/2, 0 frames off, none spurious; target 1's leg fragments make spurious
-    # grouping events, and grouped / splitting ones later in the scene)
-    out, d, per = _run("pf-crossing", 180, seed=1)
-    assert per[1]["permanently_broken"] == 0 and per[2]["permanently_broken"] == 0
+@pytest.mark.parametrize("scenario", ["groups", "pf-crossing"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_whole_scenes_keep_every_identity_and_find_the_group_events(scenario, seed):
+    # issue 4's figures over several seeds: every ground-truth person keeps one identity
+    # (no permanently or temporarily broken ID) and the grouped and splitting events are
+    # found within a few frames. Measured (`bench_tracker.py --quality`): groups grouped
+    # 5/5 at 1.6 / 4.0 / 4.8 frames, splitting 5/5 at 5.8 / 4.4 / 7.0; pf-crossing grouped
+    # 2/2 at 2 / 1 / 2, splitting 2/2 at 3 / 0 / 3; grouping 4/4, 3/3, 3/4 and 1/1.
+    # pf-crossing seed 1's split was 13 frames early until a hidden member of a group
+    # tracker that missed one observation (frame 152, target 1's leg fragment joined the
+    # blob) stayed in Algorithm 6's support map while splitting (_member_of)
+    out, d, per = _run(scenario, None, seed=seed)  # the whole scene (300 frames)
+    for target, p in per.items():
+        assert p["permanently_broken"] == 0 and p["temporarily_broken"] == 0, (target, p)
     ev = d["events"]["per_kind"]
+    band = {"groups": 8.0, "pf-crossing": 5.0}[scenario]
     for kind in ("grouped", "splitting"):
-        assert ev[kind]["matched"] == ev[kind]["annotated"] == 2, (kind, ev[kind])
-        assert ev[kind]["spurious"] == 0 and ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
+        assert ev[kind]["matched"] == ev[kind]["annotated"] > 0, (kind, ev[kind])
+        assert ev[kind]["mean_abs_offset"] <= band, (kind, ev[kind])
+    assert ev["grouping"]["matched"] >= ev["grouping"]["annotated"] - 1, ev["grouping"]
 
 
 def test_regroup_rewrites_only_the_single_hlts_records_before_the_split():
