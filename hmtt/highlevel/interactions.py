@@ -62,6 +62,11 @@ class InteractionState:
         return bool(self.splitting)
 
     @property
+    def partners(self) -> frozenset[int]:
+        """Every target it interacts with: grouping, grouped or splitting partners."""
+        return self.grouping | self.grouped_with | self.splitting
+
+    @property
     def bits(self) -> tuple[int, int, int]:
         """(grouping, grouped, splitting) as 0/1 — the three-bit code of Fig. 5.42."""
         return (int(self.is_grouping), int(self.is_grouped), int(self.is_splitting))

@@ -471,8 +471,7 @@ class HighLevelTracker:
             p.mask, image.shape[1], image.shape[0]), cfg=self.config.appearance)
 
     def _partners(self, h: _HLT) -> list[_HLT]:
-        ids = h.interaction.grouping | h.interaction.splitting | h.interaction.grouped_with
-        return [self._hlts[i] for i in sorted(ids) if i in self._hlts]
+        return [self._hlts[i] for i in sorted(h.interaction.partners) if i in self._hlts]
 
     def _occluded_area(self, h: _HLT, width: int, height: int) -> np.ndarray:
         """The collision area with partners: pixels of the target's ellipse inside a
@@ -498,14 +497,15 @@ class HighLevelTracker:
         def for_group(h: _HLT) -> bool:
             return h.tracked or (h.lost_interacting and h.lost_frames <= cfg.group_memory)
 
+        support = {hid for hid, h in self._hlts.items() if self._in_support_map(h)}
         singles = [h for h in self._hlts.values() if not h.is_group and (
-            for_group(h) or self._in_support_map(h))]
+            for_group(h) or h.hlt_id in support)]
         covered = self._targets_under(mask, singles, ww, hh)
         # (a) identity recovery: an existing single HLT without observation near this LLT,
         # whose shape and appearance agree (§5.5.8) -- unless the LLT lies over targets
         # that were interacting with one another: a collision zone, whose LLT is a group
         # tracker (b); the thesis recovers only targets not colliding with the candidate
-        zone = self._interacting([i for i in covered if self._in_support_map(self._hlts[i])])
+        zone = self._interacting([i for i in covered if i in support])
         target = None if zone else self._recover(t, image, mask)
         if target is not None:
             self._attach(self._hlts[target], t, image, foreground)
@@ -579,9 +579,8 @@ class HighLevelTracker:
         if len(under) < 2:
             return False
         states = self._interactions
-        return all(i in states and any(
-            o in states[i].grouping | states[i].grouped_with | states[i].splitting
-            for o in under if o != i) for i in under)
+        return all(i in states and any(o in states[i].partners for o in under if o != i)
+                   for i in under)
 
     def _split_parent(self, t, mask: Mask) -> int | None:
         """The single HLT in MBT (now or until at most ``split_abt_frames`` ago) this
@@ -1089,7 +1088,7 @@ class HighLevelTracker:
         # pair that becomes grouped at once (a target joining a group takes every member as
         # a partner in the same frame) starts its stretch then
         pairs = {(min(i, j), max(i, j)) for i, st in states.items()
-                 for j in st.grouping | st.grouped_with | st.splitting}
+                 for j in st.partners}
         for pair in sorted(pairs - self._grouping_pairs):
             events.append(HLTEvent(EventKind.GROUPING, self._frame, pair))
         self._grouping_pairs = pairs

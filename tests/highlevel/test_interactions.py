@@ -58,6 +58,15 @@ def test_attribute_change_without_transition():
     assert ev == [("grouping", 3, (1,), None)]  # 1 was already grouping: no new event
 
 
+def test_partners_are_the_grouping_grouped_and_splitting_ones():
+    from hmtt.highlevel.interactions import InteractionState
+
+    st = InteractionState(grouping=frozenset({1}), group=7, splitting=frozenset({3}),
+                          grouped_with=frozenset({2}))
+    assert st.partners == {1, 2, 3}
+    assert InteractionState().partners == frozenset()
+
+
 def test_table_5_1_example():
     """Fig. 5.44 / Table 5.1: frames 877 -> 882."""
     t877 = {5: InteractionState(group=10, grouped_with=fs({9})),
