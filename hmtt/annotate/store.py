@@ -105,7 +105,10 @@ class FileLock:
                 raise AnnotationError(f"{self.target}: cannot create the lock file {self.path}: "
                                       f"{exc.strerror or exc}.") from None
             if fcntl is not None:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                # blocking: we created the file, so whoever holds its flock now is another
+                # process's _break_stale looking at it for a moment (it finds the file new
+                # and ownerless and lets go); a non-blocking flock failed then with EAGAIN
+                fcntl.flock(fd, fcntl.LOCK_EX)
             os.write(fd, f"{os.getpid()} {socket.gethostname()}\n".encode())
             os.fsync(fd)
             self._fd, self._ino = fd, os.fstat(fd).st_ino

@@ -186,6 +186,38 @@ def test_only_one_of_several_processes_gets_the_lock(small, tmp_path):
     assert not lock_path(gt).exists()
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="flock is POSIX")
+def test_the_creator_waits_for_a_process_that_looks_at_its_new_lock_file(small, tmp_path,
+                                                                        monkeypatch):
+    # the race behind a flaky test_only_one_of_several_processes_gets_the_lock: between
+    # creating the lock file and flocking it, another process's stale-lock check holds the
+    # flock for a moment. The creator must wait for it, not fail with BlockingIOError
+    import fcntl
+    import threading
+
+    gt = tmp_path / "GT.xml"
+    AnnotationStore.create(gt, small, command="init").close()
+    real_open = os.open
+    held = []
+
+    def open_then_someone_looks(path, flags, *mode):
+        fd = real_open(path, flags, *mode)
+        if flags & os.O_EXCL and not held:
+            other = real_open(path, os.O_RDWR)
+            fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            held.append(other)
+            threading.Timer(0.3, os.close, (other,)).start()  # it lets go
+        return fd
+
+    monkeypatch.setattr(os, "open", open_then_someone_looks)
+    lock = FileLock(gt)
+    lock.acquire()
+    monkeypatch.undo()
+    assert held and lock.held
+    lock.release()
+    assert not lock_path(gt).exists()
+
+
 def test_edits_keep_the_file_permissions(small, tmp_path):
     gt = tmp_path / "GT.xml"
     with AnnotationStore.create(gt, small, command="init") as st:
