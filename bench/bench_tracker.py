@@ -13,8 +13,10 @@ on a shared machine CPU time is what one core gives; wall time adds other jobs' 
 
 With ``--quality`` it reports instead the tracking figures of issue 4 per scenario and seed
 (identity: permanently / temporarily broken IDs; MOTA, IDF1, HOTA; the centre error of the
-frames tracked by ABT per target, mean/std; Table 6.4's x, y, major and minor axis errors
-over all frames per target; event offsets per kind):
+frames tracked by ABT per target, mean/std, also split into the ABT frames in which the
+target was alone and those in which it was grouping, grouped or splitting; Table 6.4's x,
+y, major and minor axis errors over the ABT frames and over all frames per target; event
+offsets per kind):
 
     /work/venv/bin/python bench/bench_tracker.py --quality --seeds 0,1,2
 """
@@ -55,9 +57,10 @@ class _Frames(Sequence):
 
 
 def _paired_ellipses(gt, result, per_target, abt_only: bool) -> dict:
-    """Per ground-truth target: the (HLT ellipse, ground-truth ellipse) pairs of the frames
-    in which its assigned HLT and its ground truth both have one (only the frames the HLT
-    was in ABT with ``abt_only``)."""
+    """Per ground-truth target: the (HLT ellipse, ground-truth ellipse, alone) triples of
+    the frames in which its assigned HLT and its ground truth both have one (only the
+    frames the HLT was in ABT with ``abt_only``); ``alone`` is True when the HLT's
+    interaction state was single (no grouping, grouped or splitting partner)."""
     from hmtt.annotations import Kind
 
     gt_at = {(r.target_id, r.frame): r for r in gt.records if r.kind == Kind.SINGLE}
@@ -70,38 +73,54 @@ def _paired_ellipses(gt, result, per_target, abt_only: bool) -> dict:
         for r in result.records:
             if r.kind != Kind.SINGLE or r.target_id != h or r.ellipse is None:
                 continue
-            if abt_only and dict(r.attributes).get("mode") != "abt":
+            attributes = dict(r.attributes)
+            if abt_only and attributes.get("mode") != "abt":
                 continue
             g = gt_at.get((p["target"], r.frame))
             if g is not None and g.ellipse is not None:
-                pairs.append((r.ellipse, g.ellipse))
+                pairs.append((r.ellipse, g.ellipse, attributes.get("interaction") == "single"))
         if pairs:
             out[p["target"]] = pairs
     return out
 
 
-def _abt_centre_errors(gt, result, per_target):
+def _mean_std_n(values) -> tuple[float, float, int] | None:
+    import numpy as np
+
+    if not values:
+        return None
+    return round(float(np.mean(values)), 2), round(float(np.std(values)), 2), len(values)
+
+
+def _abt_centre_errors(gt, result, per_target, split: bool = False):
     """Per ground-truth target: (mean, std, n) of the centre distance, in pixels, over the
-    frames in which its assigned HLT was tracked by ABT."""
+    frames in which its assigned HLT was tracked by ABT; with ``split``, a dict of those
+    statistics for the ABT frames in which the HLT was alone and those in which it was
+    grouping, grouped or splitting (None where there are none)."""
     import numpy as np
 
     out = {}
     for target, pairs in _paired_ellipses(gt, result, per_target, abt_only=True).items():
-        d = [float(np.hypot(e.cx - f.cx, e.cy - f.cy)) for e, f in pairs]
-        out[target] = (round(float(np.mean(d)), 2), round(float(np.std(d)), 2), len(d))
+        d = [(float(np.hypot(e.cx - f.cx, e.cy - f.cy)), alone) for e, f, alone in pairs]
+        if split:
+            out[target] = {"alone": _mean_std_n([v for v, a in d if a]),
+                           "interacting": _mean_std_n([v for v, a in d if not a])}
+        else:
+            out[target] = _mean_std_n([v for v, _ in d])
     return out
 
 
-def _table_6_4(gt, result, per_target):
+def _table_6_4(gt, result, per_target, abt_only: bool = False):
     """Per ground-truth target: Table 6.4's error statistics — mean and std of |Δx|, |Δy|,
     |Δ major axis|, |Δ minor axis| (pixels) between its assigned HLT's ellipse and its
-    ground-truth ellipse, over every frame both exist (MBT and ABT), and the frames."""
+    ground-truth ellipse, over every frame both exist (MBT and ABT; only ABT frames with
+    ``abt_only``), and the frames."""
     import numpy as np
 
     out = {}
-    for target, pairs in _paired_ellipses(gt, result, per_target, abt_only=False).items():
+    for target, pairs in _paired_ellipses(gt, result, per_target, abt_only=abt_only).items():
         a = np.array([(abs(e.cx - f.cx), abs(e.cy - f.cy), abs(e.major - f.major),
-                       abs(e.minor - f.minor)) for e, f in pairs])
+                       abs(e.minor - f.minor)) for e, f, _ in pairs])
         out[target] = {k: (round(float(a[:, i].mean()), 2), round(float(a[:, i].std()), 2))
                        for i, k in enumerate(("x", "y", "major", "minor"))}
         out[target]["frames"] = len(pairs)
@@ -135,6 +154,9 @@ def quality(scenarios, seeds, as_json: bool, config=None) -> int:
                          "hlt_groups": tr["hlt_groups"],
                          "per_target_ids": {p["target"]: p["result_ids"] for p in tr["per_target"]},
                          "abt_centre_error": _abt_centre_errors(gt, out.result, tr["per_target"]),
+                         "abt_centre_error_alone_interacting": _abt_centre_errors(
+                             gt, out.result, tr["per_target"], split=True),
+                         "abt_table_6_4": _table_6_4(gt, out.result, tr["per_target"], abt_only=True),
                          "table_6_4": _table_6_4(gt, out.result, tr["per_target"]),
                          "events_matched_annotated_spurious_offset": per_kind,
                          "full_fps": out.summary["tracking_fps"]})
@@ -146,6 +168,9 @@ def quality(scenarios, seeds, as_json: bool, config=None) -> int:
                       f"{r['full_fps']} fps")
                 print(f"  ids per target {r['per_target_ids']}")
                 print(f"  ABT centre error per target (mean, std, frames) {r['abt_centre_error']}")
+                print(f"  ABT centre error alone / interacting (mean, std, frames) "
+                      f"{r['abt_centre_error_alone_interacting']}")
+                print(f"  Table 6.4 errors per target, ABT frames (mean, std) {r['abt_table_6_4']}")
                 print(f"  Table 6.4 errors per target, all frames (mean, std) {r['table_6_4']}")
                 print(f"  events (matched, annotated, spurious, mean |offset|) {per_kind}", flush=True)
     if as_json:
