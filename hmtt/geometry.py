@@ -393,7 +393,11 @@ def iou_boxes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     iw = np.clip(np.minimum(ax2, bx2) - np.maximum(ax1, bx1), 0.0, None)
     ih = np.clip(np.minimum(ay2, by2) - np.maximum(ay1, by1), 0.0, None)
     inter = iw * ih
-    union = a[:, 2:3] * a[:, 3:4] + b[:, 2] * b[:, 3] - inter
+    # areas from the same corner differences as the intersection (as TrackEval and
+    # motmetrics do): ``w * h`` differs from ``((x + w) - x) * h`` by an ulp with decimal
+    # coordinates, enough to make identical boxes' IoU differ from 1 and to flip a match
+    # at an IoU of exactly the threshold
+    union = (ax2 - ax1) * (ay2 - ay1) + (bx2 - bx1) * (by2 - by1) - inter
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
     return out

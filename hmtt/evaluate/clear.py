@@ -218,12 +218,15 @@ def clear_native(fd: FrameData, config: EvalConfig) -> ClearResult:
         col_free = np.ones(nh, bool)
         row_free[cand_rows] = False
         col_free[cand_cols] = False
-        # step 2: optimal assignment of the rest
-        fr, fc = np.nonzero(row_free)[0], np.nonzero(col_free)[0]
-        if len(fr) and len(fc):
-            sub = np.where(ok[np.ix_(fr, fc)], 1.0 - s[np.ix_(fr, fc)], np.nan)
-            r2, c2 = assign(sub)
-            r2, c2 = fr[r2], fc[c2]
+        # step 2: optimal assignment of the rest, solved on the whole frame's matrix with
+        # the step-1 rows and columns forbidden (as py-motmetrics does: between tied
+        # optima the solver's choice depends on the matrix it is given, so a sub-matrix
+        # of the free rows and columns can pick another one and count another switch)
+        if row_free.any() and col_free.any():
+            full = np.where(ok, 1.0 - s, np.nan)
+            full[~row_free, :] = np.nan
+            full[:, ~col_free] = np.nan
+            r2, c2 = assign(full)
         else:
             r2 = c2 = np.zeros(0, np.int64)
         sw = (last[oids[r2]] >= 0) & (last[oids[r2]] != hids[c2])

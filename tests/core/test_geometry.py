@@ -39,6 +39,15 @@ def test_iou_boxes_hand_computed():
     assert iou_box(Box(0, 0, 0, 0), Box(0, 0, 0, 0)) == 0.0
 
 
+def test_iou_boxes_exact_for_decimal_coordinates():
+    # areas from the corner differences, like the intersection: (0.3 + 0.6) - 0.3 is
+    # 0.6000000000000001, so w * h made this identical pair's IoU 1.0000000000000002
+    assert iou_boxes([[0.3, 0, 0.6, 1]], [[0.3, 0, 0.6, 1]])[0, 0] == 1.0
+    # a box half of the other: TrackEval and motmetrics give 0.5000000000000001, so a
+    # match at the 0.5 threshold (w * h gave 0.49999999999999944, no match)
+    assert iou_boxes([[12.6, 58.7, 11.2, 2.4]], [[12.6, 58.7, 5.6, 2.4]])[0, 0] >= 0.5
+
+
 def test_ellipse_make_normalises():
     e = Ellipse.make(0, 0, 2, 6, 0.0)
     assert (e.major, e.minor) == (6.0, 2.0)

@@ -155,6 +155,53 @@ def test_random_cases_against_trackeval_and_motmetrics(seed):
                                           mm_row["mostly_lost"], mm_row["num_fragmentations"])
 
 
+def test_box_iou_is_trackevals_to_the_bit():
+    pytest.importorskip("trackeval")
+    from trackeval.datasets._base_dataset import _BaseDataset
+
+    from hmtt.geometry import iou_boxes
+
+    rng = np.random.default_rng(7)
+    a = np.round(rng.uniform(0, 60, (200, 4)), int(rng.integers(1, 3)))
+    b = np.concatenate((a[:50], np.round(rng.uniform(0, 60, (150, 4)), 2)))
+    np.testing.assert_array_equal(iou_boxes(a, b),
+                                  _BaseDataset._calculate_box_ious(a, b, box_format="xywh"))
+
+
+def test_exact_half_box_matches_at_the_threshold_as_the_references():
+    # IoU exactly 0.5 with decimal coordinates: TrackEval and motmetrics match the pair
+    gt = np.array([[1, 1, 12.6, 58.7, 11.2, 2.4]])
+    pred = np.array([[1, 7, 12.6, 58.7, 5.6, 2.4]])
+    fd = build_frames(from_arrays(gt[:, 0], gt[:, 1], gt[:, 2:]),
+                      from_arrays(pred[:, 0], pred[:, 1], pred[:, 2:]), EvalConfig())
+    r = clear_native(fd, EvalConfig())
+    te_h, te_i, te_c = _trackeval_metrics(_trackeval_data(gt, pred))
+    assert (r.TP, r.IDTP) == (te_c["CLR_TP"], te_i["IDTP"]) == (1, 1)
+    assert hota(fd, EvalConfig().alphas).HOTA == pytest.approx(te_h["HOTA"], abs=TOL)
+
+
+@pytest.mark.parametrize("backend", [ClearBackend.NATIVE, ClearBackend.MOTMETRICS])
+def test_tied_assignment_breaks_as_motmetrics(backend):
+    # frame 6: result 2 keeps target 2 (step 1); target 4 ties between results 5 and 1
+    # (both at distance 1/3). motmetrics solves the whole frame's matrix with the step-1
+    # row and column forbidden and picks result 5; solving only the free sub-matrix picked
+    # result 5, which then switched at frame 14 (IDSW 1 against motmetrics' 0). Rows are
+    # in (frame, id) order, the order hmtt reads records in: fed in another order,
+    # motmetrics' own tie-break changes (docs/evaluation.md)
+    gt = np.array([[3, 2, 10, 4, 2, 2], [6, 2, 10, 0, 6, 2], [6, 4, 10, 0, 4, 2],
+                   [14, 4, 0, 2, 6, 2]], float)
+    pred = np.array([[3, 2, 10, 4, 2, 2], [6, 1, 10, 0, 6, 2], [6, 2, 10, 0, 6, 2],
+                     [6, 5, 10, 0, 6, 2], [14, 5, 1, 2, 6, 2]], float)
+    cfg = EvalConfig(backend=backend)
+    fd = build_frames(from_arrays(gt[:, 0], gt[:, 1], gt[:, 2:]),
+                      from_arrays(pred[:, 0], pred[:, 1], pred[:, 2:]), cfg)
+    r = (clear_native if backend == ClearBackend.NATIVE else clear_motmetrics)(fd, cfg)
+    mm_row = _motmetrics_summary(gt, pred)
+    assert (r.IDSW, r.FP, r.FN) == (mm_row["num_switches"], mm_row["num_false_positives"],
+                                    mm_row["num_misses"]) == (0, 1, 0)
+    assert r.MOTA == pytest.approx(mm_row["mota"], abs=TOL)
+
+
 @pytest.mark.parametrize("seed", [100, 101, 102])
 def test_native_and_motmetrics_backends_agree(seed):
     rng = np.random.default_rng(seed)
