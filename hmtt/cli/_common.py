@@ -15,6 +15,18 @@ __all__ = ["make_parser", "run", "print_json", "add_common", "EXIT_OK", "EXIT_FA
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 
+class UsageError(HmttError):
+    """A bad option value found after parsing (exit 2, like argparse's own usage errors)."""
+
+
+def add_mot_preprocessing(p) -> None:
+    """``--mot-preprocessing``: MOTChallenge's distractor handling (hmtt.evaluate.motchallenge)."""
+    p.add_argument("--mot-preprocessing", choices=["mot17", "mot20", "off"], default="mot17",
+                   help="MOTChallenge ground truth with a class column: drop results on "
+                        "distractors and non-pedestrian boxes as TrackEval (default mot17; "
+                        "off: only flag-0 rows)")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse parser that exits with 2 on usage errors (argparse's own convention)."""
 
@@ -56,6 +68,9 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None,
         return EXIT_USAGE
     try:
         return int(func(args) or 0)
+    except UsageError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except HmttError as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return EXIT_FAIL

@@ -13,7 +13,7 @@ import math
 import sys
 import warnings
 
-from hmtt.cli._common import add_common, make_parser, print_json, run
+from hmtt.cli._common import UsageError, add_common, add_mot_preprocessing, make_parser, print_json, run
 from hmtt.errors import EvaluationError, HmttError
 
 DESCRIPTION = """Score tracking results against ground truth: the thesis's measures (position
@@ -72,13 +72,14 @@ def _config(args):
     from hmtt.evaluate import EvalConfig
 
     kw = {"threshold": args.iou, "match": args.match, "extent": args.extent,
-          "backend": args.backend, "kind": args.kind}
+          "backend": args.backend, "kind": args.kind,
+          "mot_preprocessing": getattr(args, "mot_preprocessing", "mot17")}
     if args.event_window is not None:
         kw["event_window"] = args.event_window
     try:
         return EvalConfig(**kw)
     except ValueError as exc:
-        raise HmttError(f"invalid evaluation option: {exc}") from exc
+        raise UsageError(f"invalid evaluation option: {exc}") from exc
 
 
 def _fmt(v) -> str:
@@ -180,6 +181,7 @@ def _add_score(sub) -> None:
                    help="score single targets (default) or groups")
     p.add_argument("--event-window", type=int, metavar="N",
                    help="largest |frame offset| pairing an annotated and a computed event")
+    add_mot_preprocessing(p)
     add_common(p)
     p.set_defaults(func=_cmd_score)
 

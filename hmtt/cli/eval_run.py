@@ -32,7 +32,7 @@ import numpy as np
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
-from hmtt.cli._common import add_common, print_json
+from hmtt.cli._common import add_common, add_mot_preprocessing, print_json
 from hmtt.errors import HmttError
 
 __all__ = ["register", "available_trackers", "DEFAULT_TRACKER",
@@ -679,6 +679,7 @@ def _add_output_options(p: argparse.ArgumentParser) -> None:
                    help="score single targets (default) or groups")
     g.add_argument("--event-window", type=int, metavar="N",
                    help="largest |frame offset| pairing an annotated and a computed event")
+    add_mot_preprocessing(g)
     p.set_defaults(backend=ClearBackend.NATIVE.value)
     p.add_argument("--no-recording", action="store_true", help="do not write recording.rrd")
     add_common(p)

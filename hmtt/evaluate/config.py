@@ -69,12 +69,21 @@ class EvalConfig:
     event_window: int = 50  # largest |frame offset| between an annotated and a computed event that still pairs them (frames)
     llt_attribute: str = "level"  # result Target attribute marking low-level tracks (value "llt")
     mask_samples: int = 128  # polygon vertices per ellipse for ellipse overlap (relative error < 1e-3)
+    mot_preprocessing: str = "mot17"  # MOTChallenge ground truth with a class column: drop results on distractors and non-pedestrian boxes, as TrackEval (mot17, mot20, off; docs/evaluation.md)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", Kind(self.kind))
         object.__setattr__(self, "match", MatchKind(self.match))
         object.__setattr__(self, "extent", Extent(self.extent))
         object.__setattr__(self, "backend", ClearBackend(self.backend))
+        from hmtt.evaluate.motchallenge import MotPreprocessing
+
+        try:
+            object.__setattr__(self, "mot_preprocessing", MotPreprocessing(self.mot_preprocessing))
+        except ValueError:
+            raise ValueError("mot_preprocessing must be one of "
+                             f"{', '.join(m.value for m in MotPreprocessing)}. "
+                             f"Got {self.mot_preprocessing!r}.") from None
         if not (math.isfinite(self.threshold) and 0.0 < self.threshold <= 1.0):
             raise ValueError(f"threshold must be in (0, 1]. Got {self.threshold}.")
         alphas = tuple(float(a) for a in self.alphas)

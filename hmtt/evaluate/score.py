@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -13,6 +13,7 @@ from hmtt.evaluate.clear import ClearResult, clear_motmetrics, clear_native
 from hmtt.evaluate.config import ClearBackend, EvalConfig
 from hmtt.evaluate.hota import HotaResult, hota
 from hmtt.evaluate.matching import EvaluationWarning, FrameData, align_first_frame, build_frames
+from hmtt.evaluate.motchallenge import preprocess
 from hmtt.evaluate.thesis import ThesisMeasures, record_matches, thesis_measures
 
 __all__ = ["Scores", "score", "SUMMARY_KEYS"]
@@ -61,6 +62,7 @@ class Scores:
     frames: FrameData
     config: EvalConfig
     warnings: tuple[str, ...] = ()  # the EvaluationWarning messages scoring emitted
+    preprocessing: dict = field(default_factory=dict)  # MOTChallenge rows removed (hmtt.evaluate.motchallenge)
 
     @property
     def events(self):
@@ -105,7 +107,9 @@ class Scores:
                        "extent": self.config.extent.value,
                        "min_break_frames": self.config.min_break_frames,
                        "track_max_matched_ratio": self.config.track_max_matched_ratio,
-                       "event_window": self.config.event_window},
+                       "event_window": self.config.event_window,
+                       "mot_preprocessing": str(self.config.mot_preprocessing)},
+            "preprocessing": dict(self.preprocessing),
         })
         return _clean(out)
 
@@ -188,6 +192,8 @@ def score(gt: Annotation, pred: Annotation, config: EvalConfig | None = None) ->
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", EvaluationWarning)
         pred = align_first_frame(gt, pred)
+        pre = preprocess(gt, pred, config.mot_preprocessing, config.kind)
+        gt, pred = pre.gt, pre.pred
         fd = build_frames(gt, pred, config)
     for w in caught:  # re-issued to the caller, and kept on the result for reports
         warnings.warn(w.message, w.category, stacklevel=2)
@@ -195,4 +201,4 @@ def score(gt: Annotation, pred: Annotation, config: EvalConfig | None = None) ->
     c = engine(fd, config)
     h = hota(fd, config.alphas)
     t = thesis_measures(gt, pred, fd, c, config)
-    return Scores(c, h, t, fd, config, tuple(str(w.message) for w in caught))
+    return Scores(c, h, t, fd, config, tuple(str(w.message) for w in caught), pre.as_dict())

@@ -60,7 +60,7 @@ def test_score_errors_and_usage(tmp_path, shared_data, capsys):
     empty.write_text("")
     assert main(["score", "--gt", str(empty), "--pred", str(pred), "--gt-format", "mot"]) == 1
     assert "error" in capsys.readouterr().err
-    assert main(["score", "--gt", str(gt), "--pred", str(pred), "--iou", "1.5"]) == 1
+    assert main(["score", "--gt", str(gt), "--pred", str(pred), "--iou", "1.5"]) == 2  # a usage error
     assert "threshold" in capsys.readouterr().err
     # a result for a longer sequence than the frames given
     late = tmp_path / "late.txt"
