@@ -7,16 +7,18 @@ sidecars) goes through :func:`parse_xml`. The parser
   (``XMLParser(resolve_entities=False, no_network=True, load_dtd=False,
   dtd_validation=False, huge_tree=False)``);
 * rejects, *before parsing*, any document whose raw bytes contain an entity declaration
-  (``<!ENTITY``) or a DOCTYPE with an external identifier (``SYSTEM`` / ``PUBLIC``), and
-  checks again after parsing (``docinfo`` and the internal DTD subset), raising
+  (``<!ENTITY``), an attribute-list declaration (``<!ATTLIST``: lxml hands its defaults
+  to elements lacking the attribute, so a DOCTYPE could inject frame numbers or ids the
+  file does not contain) or a DOCTYPE with an external identifier (``SYSTEM`` /
+  ``PUBLIC``), and checks again after parsing (``docinfo`` and the internal DTD subset), raising
   :class:`~hmtt.errors.UnsafeXMLError` naming the file; so "billion laughs" expansions and
   external entities (``file:///etc/passwd``) are never read;
 * bounds the input size: at most :data:`DEFAULT_MAX_BYTES` (512 MiB) unless a
   ``max_bytes`` argument or the ``HMTT_XML_MAX_BYTES`` environment variable says otherwise;
 * reports malformed XML as :class:`~hmtt.errors.FormatError` with the file and line.
 
-A bare ``<!DOCTYPE name>`` (or an internal subset without entity declarations) is
-accepted and ignored. The raw-byte scan is deliberately conservative: the text
+A bare ``<!DOCTYPE name>`` (or an internal subset without entity or attribute
+declarations, e.g. ``<!ELEMENT ...>`` only) is accepted and ignored. The raw-byte scan is deliberately conservative: the text
 ``<!ENTITY`` inside a comment also rejects the document.
 """
 
@@ -40,6 +42,9 @@ DEFAULT_MAX_BYTES = 512 * 1024 * 1024
 _ENV_MAX = "HMTT_XML_MAX_BYTES"
 
 _ENTITY_RE = re.compile(rb"<!ENTITY", re.IGNORECASE)
+# an attribute-list declaration: lxml gives its defaults to elements that lack the
+# attribute (``el.get``), so a DOCTYPE could inject values the file does not contain
+_ATTLIST_RE = re.compile(rb"<!ATTLIST", re.IGNORECASE)
 # DOCTYPE name followed (before any internal subset or the closing '>') by SYSTEM/PUBLIC
 _EXTERNAL_DOCTYPE_RE = re.compile(rb"<!DOCTYPE\s+[^\s>\[]+\s+(SYSTEM|PUBLIC)\b", re.IGNORECASE)
 _DOCTYPE_RE = re.compile(rb"<!DOCTYPE", re.IGNORECASE)
@@ -136,6 +141,12 @@ def _reject_declarations(data: bytes, name: str) -> None:
         raise UnsafeXMLError("the document declares an entity (<!ENTITY ...>); entity "
                              "declarations are refused, nothing was expanded or read",
                              path=name, line=_line_of(scan, m.start()), element="!ENTITY")
+    m = _ATTLIST_RE.search(scan)
+    if m:
+        raise UnsafeXMLError("the document declares attribute defaults (<!ATTLIST ...>); "
+                             "they would add values the elements do not contain, so they "
+                             "are refused", path=name, line=_line_of(scan, m.start()),
+                             element="!ATTLIST")
     m = _EXTERNAL_DOCTYPE_RE.search(scan)
     if m:
         raise UnsafeXMLError("the DOCTYPE refers to an external DTD "
@@ -157,6 +168,10 @@ def _check_docinfo(tree: etree._ElementTree, name: str) -> None:
         if dtd.system_url or dtd.external_id:
             raise UnsafeXMLError("the DOCTYPE refers to an external DTD; refused", path=name,
                                  element="!DOCTYPE")
+        if any(True for el in dtd.iterelements() for _ in el.iterattributes()):
+            raise UnsafeXMLError("the internal DTD declares attributes (defaults would add "
+                                 "values the elements do not contain); refused", path=name,
+                                 element="!ATTLIST")
     for node in tree.iter(etree.Entity):  # unresolved entity references left in the tree
         raise UnsafeXMLError(f"entity reference {node.text} is refused", path=name,
                              line=node.sourceline, element="!ENTITY")

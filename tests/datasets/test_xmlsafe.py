@@ -80,6 +80,21 @@ def test_plain_doctype_without_entities_is_accepted():
     assert tree.getroot().get("name") == "a"
 
 
+def test_attribute_defaults_are_refused_not_injected(tmp_path):
+    # lxml gives an ATTLIST default to an element lacking the attribute (el.get): a frame
+    # without its number would be read as frame 7 of a CAVIAR file
+    p = tmp_path / "att.xml"
+    p.write_bytes(b'<?xml version="1.0"?>\n<!DOCTYPE dataset [\n'
+                  b'  <!ATTLIST frame number CDATA "7">\n]>\n'
+                  b'<dataset name="x"><frame><objectlist/><grouplist/></frame></dataset>\n')
+    with pytest.raises(UnsafeXMLError) as ei:
+        load_annotation(p, format="caviar")
+    assert str(p) in str(ei.value) and ei.value.line == 3 and "ATTLIST" in str(ei.value)
+    # declarations that add nothing to the document stay accepted
+    tree = xmlsafe.parse_xml(b'<!DOCTYPE r [<!ELEMENT r EMPTY>]><r/>')
+    assert tree.getroot().attrib == {}
+
+
 def test_undeclared_entity_reference_is_malformed():
     with pytest.raises(FormatError) as ei:
         xmlsafe.parse_xml(b'<dataset name="a">\n&nope;</dataset>', name="u.xml")
