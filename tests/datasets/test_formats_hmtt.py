@@ -85,6 +85,25 @@ def test_writer_is_atomic_on_failure(tmp_path):
     assert sorted(x.name for x in tmp_path.iterdir()) == ["gt.xml"]  # no temporary left
 
 
+@pytest.mark.parametrize("frame, tid", [(3, 2 ** 31), (2 ** 31, 99), (-(2 ** 31) - 1, 99)])
+def test_ids_and_frames_beyond_xs_int_are_refused_before_writing(tmp_path, frame, tid):
+    # the schema's xs:int: writing 2**31 gave a file hmtt's own reader rejects
+    p = tmp_path / "gt.xml"
+    save_annotation(full_annotation(), p)
+    before = p.read_bytes()
+    rec = TargetRecord(frame=frame, target_id=tid, kind=Kind.SINGLE, box=Box(0, 0, 2, 2))
+    big = full_annotation().replace(records=(*full_annotation().records, rec))
+    with pytest.raises(AnnotationError, match=r"xs:int") as ei:
+        save_annotation(big, p)
+    assert str(frame if tid == 99 else tid) in str(ei.value)
+    assert p.read_bytes() == before
+    # the extreme values themselves are written and read back
+    ok = full_annotation().replace(records=(*full_annotation().records, TargetRecord(
+        frame=2 ** 31 - 1, target_id=2 ** 31 - 1, kind=Kind.SINGLE, box=Box(0, 0, 2, 2))))
+    save_annotation(ok, p)
+    assert load_annotation(p).records == ok.records
+
+
 def _doc(body: str, seq: str = '<sequence name="s" width="10" height="10" fps="25.0" '
                                'first_frame="0" n_frames="5"/>') -> bytes:
     return (f'<?xml version="1.0"?>\n<hmtt version="1">\n{seq}\n{body}\n</hmtt>\n').encode()

@@ -93,8 +93,43 @@ def _attrs_out(parent: etree._Element, items, tag: str = "attr") -> None:
         _set(el, "value", v)
 
 
+_INT_MIN, _INT_MAX = -(2 ** 31), 2 ** 31 - 1  # the schema's xs:int
+
+
+def _check_ints(ann: Annotation) -> None:
+    """Ids and frame numbers the schema can hold (xs:int): a document hmtt writes must be
+    one hmtt reads back, so a larger value is refused before anything is written."""
+    def bad(v) -> bool:
+        return v is not None and not (_INT_MIN <= int(v) <= _INT_MAX)
+
+    what = None
+    if bad(ann.sequence.first_frame):
+        what = f"sequence first_frame {ann.sequence.first_frame}"
+    for t in ann.targets:
+        if what is None and (bad(t.target_id) or any(bad(m) for m in t.members)):
+            what = f"target {t.target_id} (or one of its members)"
+    for r in ann.records:
+        if what is None and (bad(r.frame) or bad(r.target_id)
+                             or any(bad(m) for m in (r.members or ()))):
+            what = f"frame {r.frame}, target {r.target_id}"
+    for ev in ann.events:
+        if what is None and (bad(ev.frame) or bad(ev.end_frame) or bad(ev.group)
+                             or any(bad(m) for m in (*ev.targets, *ev.partners))):
+            what = f"event {ev.kind.value} at frame {ev.frame}"
+    if what is not None:
+        raise AnnotationError(f"{what}: ids and frame numbers must lie in "
+                              f"{_INT_MIN}..{_INT_MAX} (xs:int) to be written as hmtt XML")
+
+
 def to_bytes(ann: Annotation) -> bytes:
-    """The canonical XML document of ``ann`` (UTF-8, deterministic)."""
+    """The canonical XML document of ``ann`` (UTF-8, deterministic).
+
+    Raises
+    ------
+    AnnotationError
+        An id or frame number outside xs:int (nothing is written).
+    """
+    _check_ints(ann)
     root = etree.Element("hmtt", version=FORMAT_VERSION)
     s = ann.sequence
     seq = _sub(root, "sequence", name=s.name, width=str(s.width), height=str(s.height),
