@@ -19,6 +19,14 @@ class UsageError(HmttError):
     """A bad option value found after parsing (exit 2, like argparse's own usage errors)."""
 
 
+def add_skip_corrupt(p) -> None:
+    """``--skip-corrupt``: open the SEQUENCE leniently (hmtt.datasets.open_sequence)."""
+    p.add_argument("--skip-corrupt", action="store_true",
+                   help="replace each missing or corrupt frame by the previous good one (with "
+                        "a warning) and use the frames of a truncated video that decode; "
+                        "without it they are errors")
+
+
 def add_mot_preprocessing(p) -> None:
     """``--mot-preprocessing``: MOTChallenge's distractor handling (hmtt.evaluate.motchallenge)."""
     p.add_argument("--mot-preprocessing", choices=["mot17", "mot20", "off"], default="mot17",

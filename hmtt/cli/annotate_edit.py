@@ -18,7 +18,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import EXIT_FAIL, EXIT_OK, add_common, print_json
+from hmtt.cli._common import EXIT_FAIL, EXIT_OK, add_common, add_skip_corrupt, print_json
 
 __all__ = ["register"]
 
@@ -51,7 +51,7 @@ def _warn_losses(store) -> None:
               "everything", file=sys.stderr)
 
 
-def _sequence_loader(gt_file: str, ann):
+def _sequence_loader(gt_file: str, ann, skip_corrupt: bool = False):
     def load(spec: str | None):
         from hmtt.datasets import open_sequence
 
@@ -61,7 +61,7 @@ def _sequence_loader(gt_file: str, ann):
 
             raise AnnotationError(f"{gt_file}: no sequence recorded (init was not given one); "
                                   "pass --sequence SEQUENCE.")
-        return open_sequence(spec)
+        return open_sequence(spec, skip_corrupt=skip_corrupt)
     return load
 
 
@@ -69,7 +69,8 @@ def _context(args, store):
     from hmtt.annotate.script import EditContext
 
     return EditContext(base_dir=Path(args.gt_file).resolve().parent,
-                       sequence=_sequence_loader(args.gt_file, store.annotation),
+                       sequence=_sequence_loader(args.gt_file, store.annotation,
+                                                 getattr(args, "skip_corrupt", False)),
                        quiet=getattr(args, "quiet", True))
 
 
@@ -127,6 +128,8 @@ def _edit_parser(sub, spec, name: str) -> None:
     p.add_argument("gt_file", metavar="GT", help="the annotation file")
     _add_spec_args(p, spec)
     _add_store_args(p)
+    if any(a.dest == "sequence" for a in spec.args):  # propagate reads the frames
+        add_skip_corrupt(p)
     p.set_defaults(func=_cmd_edit, spec_name=spec.name)
 
 
@@ -202,7 +205,7 @@ def _cmd_init(args) -> int:
 
     if sum(map(bool, (args.from_file, args.from_tracker, args.from_sequence_gt))) > 1:
         raise AnnotationError("give one of --from, --from-tracker, --from-sequence-gt.")
-    seq = open_sequence(args.sequence)
+    seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     info = seq.info()
     spec = args.sequence
     if os.path.exists(spec):
@@ -472,6 +475,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("init", help="create an annotation for a sequence",
                               description=INIT_HELP, formatter_class=_RAW)
     p.add_argument("sequence", metavar="SEQUENCE", help="the sequence (see above)")
+    add_skip_corrupt(p)
     p.add_argument("--out", required=True, metavar="GT", help="the annotation file to create")
     p.add_argument("--from", dest="from_file", metavar="FILE", default=None,
                    help="import this ground-truth file (hmtt, caviar, pets, mot, cvat)")
@@ -504,6 +508,7 @@ def register(subparsers) -> None:
                               description=APPLY_HELP, formatter_class=_RAW)
     p.add_argument("gt_file", metavar="GT", help="the annotation file")
     p.add_argument("edits", metavar="EDITS", help="the script ('-': standard input)")
+    add_skip_corrupt(p)
     p.add_argument("--dry-run", action="store_true", help="check and apply in memory, save nothing")
     _add_store_args(p)
     p.set_defaults(func=_cmd_apply)

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import EXIT_OK, add_common, print_json
+from hmtt.cli._common import EXIT_OK, add_common, add_skip_corrupt, print_json
 from hmtt.annotations import Kind
 from hmtt.errors import AnnotationError, SequenceError
 
@@ -64,6 +64,7 @@ def register(subparsers) -> None:
     p.add_argument("--sequence", required=True, metavar="SEQ",
                    help="image folder, video, MOTChallenge folder, hmtt-data synth folder or "
                         "synth:SCENARIO[:SEED]")
+    add_skip_corrupt(p)
     p.add_argument("--frames", type=parse_frames, default=(None, None), metavar="A:B",
                    help="inclusive range of dataset frame numbers (default: the whole sequence)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -141,7 +142,7 @@ def _run(args) -> int:
     from hmtt.datasets.formats import load_annotation
 
     ann = load_annotation(args.file, args.format)
-    seq = open_sequence(args.sequence)
+    seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     if ann.sequence.first_frame != seq.first_frame:
         from hmtt.evaluate.matching import renumber_frames
 

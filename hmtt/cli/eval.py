@@ -13,7 +13,8 @@ import math
 import sys
 import warnings
 
-from hmtt.cli._common import UsageError, add_common, add_mot_preprocessing, make_parser, print_json, run
+from hmtt.cli._common import (UsageError, add_common, add_mot_preprocessing, add_skip_corrupt,
+                              make_parser, print_json, run)
 from hmtt.errors import EvaluationError, HmttError
 
 DESCRIPTION = """Score tracking results against ground truth: the thesis's measures (position
@@ -140,7 +141,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
         if args.sequence:
             from hmtt.datasets import open_sequence
 
-            seq = open_sequence(args.sequence)
+            seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
             gt = _with_sequence(gt, seq, f"ground truth {args.gt}")
             pred = _with_sequence(pred, seq, f"result {args.pred}")
         scores = score(gt, pred, config)
@@ -182,6 +183,7 @@ def _add_score(sub) -> None:
     p.add_argument("--event-window", type=int, metavar="N",
                    help="largest |frame offset| pairing an annotated and a computed event")
     add_mot_preprocessing(p)
+    add_skip_corrupt(p)
     add_common(p)
     p.set_defaults(func=_cmd_score)
 

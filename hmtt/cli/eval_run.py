@@ -32,7 +32,7 @@ import numpy as np
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
-from hmtt.cli._common import add_common, add_mot_preprocessing, print_json
+from hmtt.cli._common import add_common, add_mot_preprocessing, add_skip_corrupt, print_json
 from hmtt.errors import HmttError
 
 __all__ = ["register", "available_trackers", "DEFAULT_TRACKER",
@@ -555,7 +555,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.pred:
         args.tracker = args.tracker or DEFAULT_TRACKER
         _check_tracker(args.tracker)  # before the (possibly long) sequence opening
-    sequence = open_sequence(args.sequence)
+    sequence = open_sequence(args.sequence, skip_corrupt=getattr(args, "skip_corrupt", False))
     gt, gt_path = _load_gt(args, sequence)
     timings: dict[str, float] = {}
     layers, params = None, {}
@@ -633,6 +633,7 @@ def register(subparsers) -> None:
                     "An unknown --tracker name lists the installed trackers.",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sequence", metavar="SEQUENCE", help=SEQUENCE_HELP)
+    add_skip_corrupt(p)
     p.add_argument("--gt", help="ground-truth file (default: the sequence's own)")
     p.add_argument("--gt-format", help="ground-truth format (default: from the file)")
     src = p.add_mutually_exclusive_group()

@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import add_common, make_parser, print_json, run
+from hmtt.cli._common import add_common, add_skip_corrupt, make_parser, print_json, run
 from hmtt.errors import HmttError
 
 __all__ = ["build_parser", "main", "write_class_maps"]
@@ -46,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     lines = "\n".join(f"  {n:<9} {d}" for n, d in _trackers())
     p = make_parser("hmtt-track", DESCRIPTION + "\n\ntrackers:\n" + lines)
     p.add_argument("sequence", metavar="SEQUENCE", help="sequence to track (see above)")
+    add_skip_corrupt(p)
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
                    help="output folder for tracks.txt and tracks.xml")
     p.add_argument("--tracker", "--stage", dest="tracker", default="hmtt", metavar="NAME",
@@ -91,7 +92,7 @@ def _handle(args: argparse.Namespace) -> int:
     from hmtt.pipeline import get_tracker
 
     entry = get_tracker(args.tracker)
-    seq = open_sequence(args.sequence)
+    seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     maps = args.out / "classmaps" if args.save_maps is True else args.save_maps
     out = entry(seq, config=args.config, regions=args.regions, quiet=args.quiet,
                 keep_layers=maps is not None)

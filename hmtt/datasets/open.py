@@ -24,7 +24,7 @@ import os
 import re
 from pathlib import Path
 
-from hmtt.errors import SequenceError
+from hmtt.errors import FrameReadError, SequenceError
 from hmtt.datasets.sequence import Sequence
 from hmtt.datasets.sequences import (IMAGE_EXTENSIONS, ImageFolderSequence, MOTSequence,
                                      VideoSequence, _list_images)
@@ -136,6 +136,8 @@ def open_sequence(spec: str | os.PathLike[str] | Sequence, *,
                                 "images instead")
         try:
             return VideoSequence(path, skip_corrupt=skip_corrupt)
+        except FrameReadError:
+            raise  # a video, but cut short: its own message says so
         except SequenceError as exc:
             raise SequenceError(f"{path}: not a sequence. Tried: a video file ({exc}). "
                                 "Other sources are folders or synth:SCENARIO[:SEED].") from exc

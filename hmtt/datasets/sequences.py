@@ -514,7 +514,8 @@ class VideoSequence(_Substituting, Sequence):
     when that fails (MPEG program streams often claim a wrong count) one pass grabs every
     frame to count them; ``n_frames`` is then the number of frames that decode, and when that
     is more than one short of the container's count the file is reported as truncated
-    (``truncation``, a :class:`CorruptFrameWarning`, and a failure of
+    (:class:`FrameReadError`; with ``skip_corrupt`` the frames that decode are used, with
+    ``truncation`` set, a :class:`CorruptFrameWarning`, and a failure of
     ``hmtt-data info --verify``). Random access seeks (``CAP_PROP_POS_FRAMES``) when seeking was found
     frame-accurate (a probe frame reached by seeking equals the one reached by decoding);
     otherwise it decodes forward from the nearest earlier position among up to
@@ -586,6 +587,12 @@ class VideoSequence(_Substituting, Sequence):
             # Fewer frames decode than the container announces: most likely a cut file.
             self.truncation = (f"the container announces {self.container_frames} frames but "
                                f"decoding stops after {n}: the file looks truncated")
+            if not self.skip_corrupt:
+                for d in self._decoders:
+                    d.cap.release()
+                raise FrameReadError(f"{self.truncation}. Pass skip_corrupt=True "
+                                     f"(--skip-corrupt) to use the {n} frames that decode.",
+                                     index=n, path=str(self.path))
             _warn(f"{self.path}: {self.truncation}", CorruptFrameWarning)
         self.seekable = self._seek_is_accurate(probe)
 

@@ -141,3 +141,18 @@ def test_the_summary_lists_the_ghosts_handed_back(tmp_path, capsys):
                          "--tracker", tracker, "--quiet", "--json"])
         assert rc == 0
         assert json.loads(capsys.readouterr().out)["ghosts_handed_back"] == [[67, 23]]
+
+
+def test_missing_frame_fails_unless_skip_corrupt(tmp_path, capsys):
+    seq = _folder(tmp_path)
+    (seq / "img0017.png").unlink()
+    out = tmp_path / "out"
+    args = [str(seq), "--out", str(out), "--config", str(_config(tmp_path)), "--tracker", "llt",
+            "--quiet"]
+    assert track.main(args) == 1
+    err = capsys.readouterr().err
+    assert "img0017.png" in err and "--skip-corrupt" in err
+    assert not out.exists()  # failed before writing anything
+    with pytest.warns(Warning, match="img0017.png"):
+        assert track.main(args + ["--skip-corrupt", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["frames"] == 40  # frame numbers kept

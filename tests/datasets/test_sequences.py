@@ -398,8 +398,11 @@ def test_truncated_video_reported(tmp_path):
     cut = tmp_path / "cut.avi"
     data = path.read_bytes()
     cut.write_bytes(data[: len(data) * 6 // 10])
+    with pytest.raises(FrameReadError, match="announces 20 frames.*--skip-corrupt") as err:
+        VideoSequence(cut)
+    assert err.value.path == str(cut)
     with pytest.warns(CorruptFrameWarning, match="announces 20 frames"):
-        seq = VideoSequence(cut)
+        seq = VideoSequence(cut, skip_corrupt=True)
     assert seq.count_verified and 0 < seq.n_frames < 20 and seq.truncation
     last = seq[seq.n_frames - 1].image.astype(int)
     errs = [np.abs(last - w).mean() for w in written]
