@@ -107,6 +107,8 @@ def _coerce(tp: Any, value: Any, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number. Got {value!r}.")
+        if not math.isfinite(value):  # no parameter means anything at inf or nan
+            raise ConfigError(f"{key}: expected a finite number. Got {value!r}.")
         return float(value)
     if tp is str:
         if not isinstance(value, str):

@@ -100,5 +100,6 @@ class DetectionConfig:
                f"update_min_fraction must be in (0, 1]. Got {self.update_min_fraction}.")
         for name in ("majority_size", "closing_size", "opening_size"):
             v = getattr(self, name)
-            _check(v >= 1 and v % 2 == 1, f"{name} must be an odd integer >= 1. Got {v}.")
+            _check(1 <= v <= 255 and v % 2 == 1,
+                   f"{name} must be an odd integer in 1..255 (pixels). Got {v}.")
         _check(self.min_blob_area >= 1, f"min_blob_area must be >= 1. Got {self.min_blob_area}.")

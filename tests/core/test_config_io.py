@@ -46,6 +46,11 @@ def test_rejections(tmp_path):
         config_from_dict(Outer, {"n": True})
     with pytest.raises(ConfigError, match="Got -1"):
         config_from_dict(Outer, {"n": -1})
+    for text in ("inf", "-inf", "nan"):  # TOML has them; no parameter means anything there
+        p = tmp_path / f"{text}.toml"
+        p.write_text(f"[inner]\nrate = {text}\n", encoding="utf-8")
+        with pytest.raises(ConfigError, match="inner.rate: expected a finite number"):
+            load_config(Outer, p)
     bad = tmp_path / "bad.toml"
     bad.write_text("n = [", encoding="utf-8")
     with pytest.raises(ConfigError, match="bad.toml: not valid TOML"):
