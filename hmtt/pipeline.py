@@ -138,6 +138,7 @@ class TrackerEntry:
     name: str
     target: str
     description: str
+    class_maps: bool = True  # whether it runs the detection level, so has class maps to keep
 
     def __call__(self, sequence: Sequence, **kwargs) -> TrackingOutput:
         mod, func = self.target.split(":")
@@ -147,11 +148,13 @@ class TrackerEntry:
 TRACKERS: dict[str, TrackerEntry] = {}
 
 
-def register_tracker(name: str, target: str, description: str) -> None:
-    """Add a tracker to :data:`TRACKERS`."""
+def register_tracker(name: str, target: str, description: str, *,
+                     class_maps: bool = True) -> None:
+    """Add a tracker to :data:`TRACKERS` (``class_maps``: it produces the detection level's
+    class maps)."""
     if ":" not in target:
         raise ValueError(f"tracker target must be 'module:function'. Got {target!r}.")
-    TRACKERS[name] = TrackerEntry(name, target, description)
+    TRACKERS[name] = TrackerEntry(name, target, description, class_maps)
 
 
 register_tracker("hmtt", "hmtt.pipeline:run_hmtt",
@@ -159,9 +162,11 @@ register_tracker("hmtt", "hmtt.pipeline:run_hmtt",
 register_tracker("llt", "hmtt.pipeline:run_llt",
                  "detection level + low-level Kalman trackers only (§5.3-5.4)")
 register_tracker("pf", "hmtt.pipeline:run_pf",
-                 "the particle filter of Chapter 4, initialised from the first frame's ground truth")
+                 "the particle filter of Chapter 4, initialised from the first frame's ground truth",
+                 class_maps=False)
 register_tracker("baseline", "hmtt.pipeline:run_baseline",
-                 "OpenCV MOG2 background subtraction + SORT-style Kalman/Hungarian tracker")
+                 "OpenCV MOG2 background subtraction + SORT-style Kalman/Hungarian tracker",
+                 class_maps=False)
 
 
 def get_tracker(name: str) -> TrackerEntry:

@@ -92,8 +92,17 @@ def _handle(args: argparse.Namespace) -> int:
     from hmtt.pipeline import get_tracker
 
     entry = get_tracker(args.tracker)
-    seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     maps = args.out / "classmaps" if args.save_maps is True else args.save_maps
+    txt, xml = args.out / "tracks.txt", args.out / "tracks.xml"
+    # what would fail only after the (possibly long) run, checked before it
+    if maps is not None and not entry.class_maps:
+        raise HmttError(f"tracker {args.tracker!r} produces no class maps; drop --save-maps")
+    if args.out.exists() and not args.out.is_dir():
+        raise HmttError(f"--out {args.out}: exists and is not a folder")
+    for p in (txt, xml):
+        if p.is_dir():
+            raise HmttError(f"{p}: is a folder; the output file cannot replace it")
+    seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     out = entry(seq, config=args.config, regions=args.regions, quiet=args.quiet,
                 keep_layers=maps is not None)
     result = out.result
@@ -105,13 +114,12 @@ def _handle(args: argparse.Namespace) -> int:
     tracks_only = tracks_only.replace(targets=tuple(t for t in tracks_only.targets
                                                     if t.key not in llt_keys))
     args.out.mkdir(parents=True, exist_ok=True)
-    txt, xml = args.out / "tracks.txt", args.out / "tracks.xml"
     save_annotation(tracks_only, txt, format="mot")
     save_annotation(result, xml, format="hmtt")
     summary = dict(out.summary, sequence=seq.name, tracks_txt=str(txt), tracks_xml=str(xml))
     if maps is not None:
-        if out.class_maps is None:
-            raise HmttError(f"tracker {args.tracker!r} produces no class maps; drop --save-maps")
+        if out.class_maps is None:  # a registry entry that says otherwise
+            raise HmttError(f"tracker {args.tracker!r} produced no class maps")
         summary["class_maps"] = str(maps)
         summary["class_map_files"] = write_class_maps(out.class_maps, maps)
     if args.json:

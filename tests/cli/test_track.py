@@ -156,3 +156,23 @@ def test_missing_frame_fails_unless_skip_corrupt(tmp_path, capsys):
     with pytest.warns(Warning, match="img0017.png"):
         assert track.main(args + ["--skip-corrupt", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["frames"] == 40  # frame numbers kept
+
+
+def test_output_problems_fail_before_the_run(tmp_path, capsys, monkeypatch):
+    import hmtt.datasets
+
+    def never(*a, **k):  # the sequence must not even be opened
+        raise AssertionError("opened the sequence")
+
+    monkeypatch.setattr(hmtt.datasets, "open_sequence", never)
+    out = tmp_path / "out"
+    assert track.main(["synth:groups:0", "--out", str(out), "--tracker", "baseline",
+                       "--save-maps", "--quiet"]) == 1
+    assert "produces no class maps" in capsys.readouterr().err and not out.exists()
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    assert track.main(["synth:groups:0", "--out", str(afile), "--quiet"]) == 1
+    assert "not a folder" in capsys.readouterr().err and afile.read_text() == "keep"
+    (out / "tracks.xml").mkdir(parents=True)
+    assert track.main(["synth:groups:0", "--out", str(out), "--quiet"]) == 1
+    assert "is a folder" in capsys.readouterr().err and not (out / "tracks.txt").exists()
