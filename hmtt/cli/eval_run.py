@@ -492,6 +492,12 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
             raise HmttError(f"{path}: not valid JSON ({exc}).") from exc
         if not isinstance(metrics, dict):
             raise HmttError(f"{path}: expected a JSON object.")
+        from hmtt.evaluate.score import SUMMARY_KEYS
+
+        for k in SUMMARY_KEYS:  # the values the comparison plots and ranks
+            v = metrics.get(k)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise HmttError(f"{path}: {k} must be a number or null. Got {v!r}.")
         name = names[i] if names else (Path(d).resolve().name or str(d))
         runs.append(RunSummary(name, str(d), {k: v for k, v in metrics.items() if k != "run"}))
     seen = [r.name for r in runs]

@@ -94,6 +94,9 @@ def test_compare_bad_input(tmp_path):
     (bad / "metrics.json").write_text("{nope", "utf-8")
     with pytest.raises(HmttError, match="not valid JSON"):
         eval_run.compare_runs([bad], tmp_path / "o")
+    (bad / "metrics.json").write_text('{"MOTA": "x"}', "utf-8")
+    with pytest.raises(HmttError, match="MOTA must be a number or null. Got 'x'"):
+        eval_run.compare_runs([bad], tmp_path / "o")
     a = _write_run(tmp_path / "x" / "r", {"MOTA": 1.0})
     b = _write_run(tmp_path / "y" / "r", {"MOTA": 0.5})
     with pytest.raises(HmttError, match="run names must differ"):
