@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from typing import Any, Callable
 
 from hmtt import __version__
@@ -58,6 +59,21 @@ def print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
 
 
+def _warning_printer(prog: str):
+    """``warnings.showwarning`` for a command: hmtt's own warnings (bad or suspicious input:
+    a substituted frame, a renumbered result, ...) as ``PROG: warning: message``, without
+    the Python source line; any other warning as Python prints it."""
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__module__.startswith("hmtt."):
+            print(f"{prog}: warning: {message}", file=sys.stderr)
+        else:
+            original(message, category, filename, lineno, file, line)
+
+    return show
+
+
 def run(parser: argparse.ArgumentParser, argv: list[str] | None,
         handler: Callable[[argparse.Namespace], int] | None = None) -> int:
     """Parse ``argv`` and call ``handler`` (or ``args.func``); map errors to exit codes.
@@ -75,7 +91,11 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None,
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
-        return int(func(args) or 0)
+        with warnings.catch_warnings():  # restores the previous showwarning on the way out
+            warnings.showwarning = _warning_printer(parser.prog)
+            # hmtt's own warnings are part of the command's report: shown every time
+            warnings.filterwarnings("always", category=UserWarning, module=r"hmtt\.")
+            return int(func(args) or 0)
     except UsageError as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

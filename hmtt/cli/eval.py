@@ -136,7 +136,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
     config = _config(args)
     gt = _load(args.gt, args.gt_format, "ground truth")
     pred = _load(args.pred, args.pred_format, "result")
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings():  # each one printed (run's printer), none deduplicated
         warnings.simplefilter("always", EvaluationWarning)
         if args.sequence:
             from hmtt.datasets import open_sequence
@@ -145,9 +145,6 @@ def _cmd_score(args: argparse.Namespace) -> int:
             gt = _with_sequence(gt, seq, f"ground truth {args.gt}")
             pred = _with_sequence(pred, seq, f"result {args.pred}")
         scores = score(gt, pred, config)
-    for w in caught:
-        if issubclass(w.category, EvaluationWarning):
-            print(f"hmtt-eval: warning: {w.message}", file=sys.stderr)
     d = scores.to_json_dict()
     if args.json:
         print_json(d)

@@ -153,9 +153,12 @@ def test_missing_frame_fails_unless_skip_corrupt(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "img0017.png" in err and "--skip-corrupt" in err
     assert not out.exists()  # failed before writing anything
-    with pytest.warns(Warning, match="img0017.png"):
-        assert track.main(args + ["--skip-corrupt", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["frames"] == 40  # frame numbers kept
+    assert track.main(args + ["--skip-corrupt", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["frames"] == 40  # frame numbers kept
+    # the substitution is reported as the command's warning, not a Python one
+    assert "hmtt-track: warning: " in cap.err and "img0017.png" in cap.err
+    assert "Warning:" not in cap.err
 
 
 def test_output_problems_fail_before_the_run(tmp_path, capsys, monkeypatch):
