@@ -32,7 +32,8 @@ import numpy as np
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
-from hmtt.cli._common import add_common, add_mot_preprocessing, add_skip_corrupt, print_json
+from hmtt.cli._common import (UsageError, add_common, add_mot_preprocessing, add_skip_corrupt,
+                              print_json)
 from hmtt.errors import HmttError
 
 __all__ = ["register", "available_trackers", "DEFAULT_TRACKER",
@@ -101,7 +102,8 @@ def _class_colours(names: Mapping[int, str]) -> dict[int, tuple[int, ...]]:
     return out
 
 
-def _run_tracker(name: str, sequence, *, quiet: bool, keep_layers: bool) -> TrackerRun:
+def _run_tracker(name: str, sequence, *, quiet: bool, keep_layers: bool, config=None,
+                 regions=None) -> TrackerRun:
     """Run a tracker of :data:`hmtt.pipeline.TRACKERS`. Its low-level tracks join the
     result as targets marked ``level = llt`` (counted by Table 6.6, never scored as tracks);
     with ``keep_layers`` its blobs and class maps go to the recording (memory: one
@@ -110,7 +112,8 @@ def _run_tracker(name: str, sequence, *, quiet: bool, keep_layers: bool) -> Trac
     from hmtt.pipeline import get_tracker, with_low_level
     from hmtt.reports.recording import TrackerLayers
 
-    out = get_tracker(name)(sequence, quiet=quiet, keep_layers=keep_layers)
+    out = get_tracker(name)(sequence, config=config, regions=regions, quiet=quiet,
+                            keep_layers=keep_layers)
     if not isinstance(getattr(out, "result", None), Annotation):
         raise HmttError(f"tracker {name!r} returned {type(out).__name__} without a result "
                         "annotation.")
@@ -558,6 +561,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from hmtt.datasets import open_sequence
 
     config = _eval_config(args)
+    if args.pred and (getattr(args, "config", None) or getattr(args, "regions", None)):
+        raise UsageError("--config and --regions configure the tracker run; with --pred "
+                         "nothing is run")
     if not args.pred:
         args.tracker = args.tracker or DEFAULT_TRACKER
         _check_tracker(args.tracker)  # before the (possibly long) sequence opening
@@ -575,7 +581,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
         t0 = time.perf_counter()
         run = _run_tracker(tracker, sequence, quiet=args.quiet,
-                           keep_layers=not args.no_recording)
+                           keep_layers=not args.no_recording,
+                           config=getattr(args, "config", None),
+                           regions=getattr(args, "regions", None))
         timings["track"] = time.perf_counter() - t0
         result, layers, params = run.result, run.layers, dict(run.parameters)
     gt = _with_sequence(gt, sequence, f"ground truth {gt_path or args.sequence}")
@@ -586,7 +594,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         args.out, gt=gt, result=result, sequence=sequence, sequence_name=args.sequence,
         tracker=tracker, layers=layers, parameters={"tracker": tracker, **params},
         inputs={"sequence": args.sequence, "ground truth": gt_path,
-                "results": args.pred},
+                "results": args.pred, "tracker config": getattr(args, "config", None),
+                "regions": getattr(args, "regions", None)},
         config=config, quiet=args.quiet, recording=not args.no_recording,
         timings=timings)
     for w in outputs.warnings:
@@ -646,6 +655,10 @@ def register(subparsers) -> None:
     src.add_argument("--tracker", help="tracker to run (default: hmtt)")
     src.add_argument("--pred", help="score this results file instead of running a tracker")
     p.add_argument("--pred-format", help="results format (default: from the file)")
+    p.add_argument("--config", type=Path, metavar="FILE",
+                   help="TOML configuration of the tracker, as `hmtt-track --config`")
+    p.add_argument("--regions", type=Path, metavar="FILE",
+                   help="scene regions TOML (roi, security_border, ignore), as `hmtt-track`")
     _add_output_options(p)
     p.set_defaults(func=_cmd_run)
 

@@ -281,6 +281,26 @@ def test_run_a_registered_tracker(tmp_path, capsys):
     assert idx["result/segmentation"][0] >= 2 and idx["result/segmentation"][2] == 90
 
 
+def test_run_takes_the_trackers_config(tmp_path, capsys):
+    # 12 frames are shorter than the default training window (50 + 20): an error that
+    # names the config table; with a config lowering them the run goes through
+    out = tmp_path / "out"
+    spec = "synth:groups:0:160x120:12"
+    assert _eval_main(["run", spec, "--tracker", "llt", "--out", str(out), "-q",
+                       "--no-recording"]) == 1
+    assert "[detection] table of the config" in capsys.readouterr().err
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[detection]\ntraining_frames = 5\nthreshold_frames = 3\n")
+    assert _eval_main(["run", spec, "--tracker", "llt", "--config", str(cfg), "--out",
+                       str(out), "-q", "--no-recording"]) == 0
+    m = json.loads((out / "metrics.json").read_text("utf-8"))
+    assert m["run"]["parameters"]["tracker.frames"] == "12"
+    assert any(i["label"] == "tracker config" for i in m["run"]["inputs"])
+    assert _eval_main(["run", spec, "--pred", str(out / "metrics.json"), "--config", str(cfg),
+                       "--out", str(out), "-q"]) == 2  # nothing to configure
+    assert "nothing is run" in capsys.readouterr().err
+
+
 @pytest.mark.skipif(not Path("/usr/bin/chromium").exists(),
                     reason="headless check needs /usr/bin/chromium (apt-get install chromium)")
 def test_run_report_opens_in_headless_chromium(tmp_path, capsys):
