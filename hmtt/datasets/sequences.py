@@ -77,6 +77,9 @@ _SEEK_PROBES = (2, 30, 150, 300)
 _COUNT_TOLERANCE = 1  # containers estimating the count from duration x fps are often 1 off  # frames compared between seeking and decoding
 
 
+_MAX_MISSING = 1_000_000  # frames a folder may lack within its span (each is listed)
+
+
 class CorruptFrameWarning(UserWarning):
     """A missing, unreadable or truncated frame was replaced (``skip_corrupt=True``)."""
 
@@ -410,6 +413,11 @@ class ImageFolderSequence(_Substituting, Sequence):
             if outside:
                 raise SequenceError(f"{self.folder}: frame {self.pattern.name_of(outside[0])} is "
                                     f"outside the expected frame numbers {lo}..{hi}")
+        if hi - lo + 1 - len(numbers) > _MAX_MISSING:
+            raise SequenceError(
+                f"{self.folder}: the frame numbers span {lo}..{hi} ({hi - lo + 1} frames) but "
+                f"only {len(numbers)} images are present (more than {_MAX_MISSING} missing): a "
+                "wrong seqLength, or a stray file with a far-off number?")
         self.first_frame = lo
         self.n_frames = hi - lo + 1
         present = dict(zip(numbers, self.pattern.files))

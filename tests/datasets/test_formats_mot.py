@@ -6,7 +6,7 @@ import pytest
 
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord
 from hmtt.datasets.formats import detect_format, load_annotation, mot, save_annotation
-from hmtt.errors import FormatError
+from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box
 from _shared import require
 
@@ -60,6 +60,7 @@ def test_gt_columns_class_visibility(tmp_path):
     ("1,1,1,1,1,1\n1,1,2,2,2,2\n", 2, "twice"),
     ("1,x,1,1,1,1\n", 1, "column 2"),
     ("1.5,1,1,1,1,1\n", 1, "integer"),
+    ("1,1,1,1,1,1\n99999999999999999999999,1,1,1,1,1\n", 2, "out of range"),
 ])
 def test_errors_name_file_and_line(tmp_path, text, line, words):
     p = tmp_path / "bad.txt"
@@ -91,3 +92,15 @@ def test_writer_renumbers_and_reports_what_is_dropped(tmp_path):
     assert out.read_text() == "1,1,1,2,3,4,0.5,1,1\n"
     back = mot.read(out, first_frame=0)
     assert back.records[0].frame == 0 and back.records[0].box == Box(1, 2, 3, 4)
+
+
+def test_a_far_off_frame_is_refused_by_per_frame_writers(tmp_path):
+    # CAVIAR and PETS list every frame: one stray frame number would mean 10**8 elements
+    p = tmp_path / "gt.txt"
+    p.write_text("1,1,10,20,30,40,1,1,1\n100000000,1,10,20,30,40,1,1,1\n")
+    ann = load_annotation(p, "mot")
+    for fmt in ("caviar", "pets"):
+        out = tmp_path / f"x.{fmt}.xml"
+        with pytest.raises(AnnotationError, match="span 100000000 frames"):
+            save_annotation(ann, out, format=fmt)
+        assert not out.exists()

@@ -160,6 +160,13 @@ def test_missing_frame_is_an_error_naming_it(tmp_path):
     assert err.value.index == 2 and err.value.path.endswith("frame_0002.png")
 
 
+def test_absurd_frame_span_is_refused_without_listing_it(tmp_path):
+    # a stray far-off number (or a wrong seqLength) would list a billion missing frames
+    d = _folder(tmp_path, ["frame_0000.png", "frame_0001.png", "frame_3000000.png"])
+    with pytest.raises(SequenceError, match="only 3 images are present"):
+        ImageFolderSequence(d, skip_corrupt=True)
+
+
 def test_missing_frame_skipped_keeps_numbers(tmp_path):
     d = _folder(tmp_path, [f"frame_{i:04d}.png" for i in (0, 1, 3)], [10, 20, 40])
     with pytest.warns(CorruptFrameWarning, match="frame_0002.png"):

@@ -137,19 +137,33 @@ def split_attrs(a: Attrs, prefix: str) -> tuple[dict[str, str], dict[str, str]]:
     return mine, rest
 
 
+MAX_LISTED_FRAMES = 10_000_000  # frames a per-frame writer lists (about 4 days at 30 fps)
+
+
 def frame_range(ann) -> range:
     """Frame numbers a per-frame XML writer lists: the sequence's range when ``n_frames`` is
-    known (widened to every record), else from the first to the last record."""
+    known (widened to every record), else from the first to the last record.
+
+    Raises
+    ------
+    AnnotationError
+        A range of more than :data:`MAX_LISTED_FRAMES` frames (one stray frame number far
+        off would otherwise have the writer emit millions of empty frames)."""
     frames = ann.frames()
     if ann.sequence.n_frames is not None:
         first = ann.sequence.first_frame
         last = first + ann.sequence.n_frames - 1
         if frames:
             first, last = min(first, frames[0]), max(last, frames[-1])
-        return range(first, last + 1)
-    if not frames:
+    elif not frames:
         return range(0)
-    return range(frames[0], frames[-1] + 1)
+    else:
+        first, last = frames[0], frames[-1]
+    if last - first + 1 > MAX_LISTED_FRAMES:
+        raise AnnotationError(f"frames {first}..{last} span {last - first + 1} frames; this "
+                              f"format lists every frame and {MAX_LISTED_FRAMES} is the limit "
+                              "(a stray frame number?)")
+    return range(first, last + 1)
 
 
 def record_box(r) -> "Box":

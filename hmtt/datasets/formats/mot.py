@@ -57,6 +57,9 @@ def parse_number(tok: str, col: int, path: str, line: int, *, integer: bool = Fa
     if integer and not v.is_integer():
         raise FormatError(f"column {col} must be an integer. Got {tok!r}.", path=path, line=line,
                           element=f"column {col}")
+    if integer and abs(v) >= 2.0 ** 63:  # frames and ids are 64-bit integers downstream
+        raise FormatError(f"column {col} is out of range (|value| < 2**63). Got {tok!r}.",
+                          path=path, line=line, element=f"column {col}")
     return v
 
 
