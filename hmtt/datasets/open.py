@@ -142,6 +142,11 @@ def open_sequence(spec: str | os.PathLike[str] | Sequence, *,
             raise SequenceError(f"{path}: not a sequence. Tried: a video file ({exc}). "
                                 "Other sources are folders or synth:SCENARIO[:SEED].") from exc
     if path.is_dir():
+        from hmtt.datasets.synth.scene import INCOMPLETE_MARKER
+
+        if (path / INCOMPLETE_MARKER).exists():
+            raise SequenceError(f"{path}: an interrupted `hmtt-data synth` left it half "
+                                f"written ({INCOMPLETE_MARKER} is there); run it again")
         frames, gt = path / "frames", path / "gt.xml"
         if frames.is_dir() and gt.is_file():
             fps, first = _synth_folder_fps(gt)

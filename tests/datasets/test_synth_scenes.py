@@ -300,3 +300,30 @@ def test_write_scene(tmp_path):
     write_scene(generate("groups", n_frames=2), out, quiet=True)
     assert sorted(p.name for p in (out / "frames").iterdir()) == [
         "frame_000000.png", "frame_000001.png", "notes.txt"]
+
+
+def test_interrupted_write_scene_leaves_a_folder_that_is_refused(tmp_path, monkeypatch):
+    from hmtt.datasets import open_sequence
+    from hmtt.datasets.synth import scene as scene_mod
+    from hmtt.errors import SequenceError
+
+    out = write_scene(generate("groups", n_frames=3), tmp_path / "g", quiet=True)
+    assert open_sequence(out).n_frames == 3 and not (out / scene_mod.INCOMPLETE_MARKER).exists()
+    calls = {"n": 0}
+    real = scene_mod._png
+
+    def interrupted(image):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(image)
+
+    monkeypatch.setattr(scene_mod, "_png", interrupted)
+    with pytest.raises(KeyboardInterrupt):  # frame 0 rewritten with seed 9, then stopped
+        write_scene(generate("groups", seed=9, n_frames=3), out, quiet=True)
+    assert not (out / "gt.xml").exists()  # the earlier run's ground truth is gone
+    with pytest.raises(SequenceError, match="interrupted `hmtt-data synth`"):
+        open_sequence(out)
+    monkeypatch.setattr(scene_mod, "_png", real)
+    write_scene(generate("groups", seed=9, n_frames=3), out, quiet=True)  # rerun: whole again
+    assert open_sequence(out).n_frames == 3

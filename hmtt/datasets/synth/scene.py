@@ -239,6 +239,9 @@ def _png(image: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+INCOMPLETE_MARKER = ".hmtt-synth-incomplete"  # present while write_scene runs
+
+
 def write_scene(scene: SynthScene, out_dir: str | os.PathLike[str], *, quiet: bool = False,
                 masks: bool = False) -> Path:
     """Write ``out_dir/frames/frame_000000.png`` … (lossless PNG, deterministic bytes) and
@@ -249,7 +252,9 @@ def write_scene(scene: SynthScene, out_dir: str | os.PathLike[str], *, quiet: bo
 
     Frames ``frame_NNNNNN.png`` left in ``frames/`` by an earlier, longer scene are
     removed (the folder must read as this scene). Returns the output folder. Every file
-    is written atomically.
+    is written atomically; while the scene is written the folder holds
+    :data:`INCOMPLETE_MARKER` and no ``gt.xml``, so an interrupted run leaves a folder that
+    :func:`hmtt.datasets.open_sequence` refuses rather than one mixing two scenes.
     """
     from hmtt._io import atomic_write_bytes
     from hmtt._progress import progress
@@ -257,6 +262,10 @@ def write_scene(scene: SynthScene, out_dir: str | os.PathLike[str], *, quiet: bo
 
     out = Path(out_dir)
     (out / "frames").mkdir(parents=True, exist_ok=True)
+    # an interrupted run must not leave a folder that reads as a scene (new frames beside
+    # an earlier run's ground truth): the marker is removed only once gt.xml is written
+    atomic_write_bytes(out / INCOMPLETE_MARKER, b"hmtt-data synth is writing this folder\n")
+    (out / "gt.xml").unlink(missing_ok=True)
     # frames left by an earlier, longer run would make the folder read as a longer sequence
     for old in (out / "frames").glob("frame_*.png"):
         m = _FRAME_NAME.fullmatch(old.name)
@@ -284,4 +293,5 @@ def write_scene(scene: SynthScene, out_dir: str | os.PathLike[str], *, quiet: bo
                 dict(r.attributes) | {"visible_mask_file": f"{stem}_visible.png"})))
         ann = ann.with_records(recs)
     save_annotation(ann, out / "gt.xml", "hmtt")
+    (out / INCOMPLETE_MARKER).unlink()
     return out
