@@ -280,7 +280,11 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
     if root is not None:
         base = Path(root)
     elif "root" in data:
-        base = p.resolve().parent / _str(data, "root", str(p))
+        # ${SHARED_DATA} may place it; any other variable is unknown (${ROOT} is this)
+        sd = shared_data if shared_data is not None else os.environ.get("SHARED_DATA")
+        early = {"SHARED_DATA": str(Path(sd))} if sd else {}
+        base = p.resolve().parent / Path(_expand(_str(data, "root", str(p)), early,
+                                                 f"{p}: root")).expanduser()
     else:
         base = _project_root(p)
     base = base.resolve()

@@ -301,6 +301,7 @@ def test_suite_paths_and_variables(tmp_path, monkeypatch):
     (MIN + '[[trackers]]\nname = "llt"\n', r"tracker names must differ; repeated: \['llt'\]"),
     ('[[sequences]]\nname = "a"\nspec = "${NOPE}/x"\n[[trackers]]\nname = "llt"\n',
      r"unknown variable \$\{NOPE\}"),
+    ('root = "${NOPE}"\n' + MIN, r"root: unknown variable \$\{NOPE\}"),
     (MIN + '[evaluation]\nthreshold = 2.0\n', "evaluation"),
     ('[[trackers]]\nname = "llt"\n', "at least one \\[\\[sequences\\]\\]"),
     (MIN.replace('name = "llt"', 'name = "llt"\nconfig = 3'), "'config' must be a table"),

@@ -196,6 +196,8 @@ def _doc(obj: str) -> bytes:
     ('<object id="1">\n<orientation>0</orientation>\n</object>', 4, "object", "no <box>"),
     ('<object id="1">\n<box xc="1" yc="1" w="-4" h="2"/>\n</object>', 5, "box", "w must be >= 0"),
     ('<object id="1">\n<box xc="1" yc="nan" w="4" h="2"/>\n</object>', 5, "box", "finite"),
+    ('<object id="1">\n<orientation>nan</orientation>\n<box xc="1" yc="1" w="4" h="2"/>\n'
+     '</object>', 5, "orientation", "orientation must be finite"),
     ('<object id="x">\n<box xc="1" yc="1" w="4" h="2"/>\n</object>', 4, "object", "integer"),
     ('<object id="1">\n<box xc="1" yc="1" w="4"/>\n</object>', 5, "box", "missing h"),
     ('<object id="1">\n<box xc="1" yc="1" w="4" h="2"/>\n<hat/>\n</object>', 6, "hat",

@@ -193,8 +193,9 @@ def _read_entity(el, number: int, kind: Kind, path) -> TargetRecord:
                 child.tag == "members" and kind == Kind.SINGLE)):
             raise FormatError(f"unexpected <{child.tag}> in <{el.tag}>", **where(path, child))
     out: dict[str, str] = {}
-    orient, _ = _text(el, "orientation", path, required=False)
+    orient, orient_el = _text(el, "orientation", path, required=False)
     if orient is not None:
+        parse_float(orient, "orientation", path, orient_el)  # degrees: a finite number
         out[P + "orientation"] = orient
     box_el = el.find("box")
     if box_el is None:
