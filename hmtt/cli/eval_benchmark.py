@@ -42,7 +42,7 @@ from typing import Any, Iterator, Mapping, Sequence as Seq
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
-from hmtt.cli._common import add_common, print_json
+from hmtt.cli._common import add_common, add_skip_corrupt, print_json
 from hmtt.datasets.sequence import Sequence
 from hmtt.errors import ConfigError, HmttError
 
@@ -525,11 +525,11 @@ def _resumed(folder: Path, seq_entry: SuiteSequence, tracker: SuiteTracker) -> R
                info.get("seconds"), str(folder), "resumed from an earlier run")
 
 
-def _open(seq_entry: SuiteSequence) -> tuple[Sequence, Annotation]:
+def _open(seq_entry: SuiteSequence, skip_corrupt: bool = False) -> tuple[Sequence, Annotation]:
     from hmtt.cli.eval import _load
     from hmtt.datasets import open_sequence
 
-    sequence = open_sequence(seq_entry.spec)
+    sequence = open_sequence(seq_entry.spec, skip_corrupt=skip_corrupt)
     if seq_entry.gt is not None:
         gt = _load(str(seq_entry.gt), seq_entry.gt_format, "ground truth")
         return _WithGroundTruth(sequence, gt), gt
@@ -548,7 +548,7 @@ def _pairs(suite: Suite) -> Iterator[tuple[SuiteSequence, SuiteTracker]]:
 
 def run_benchmark(suite: Suite, out_dir: str | os.PathLike[str], *, quiet: bool = False,
                   recordings: bool = False, resume: bool = False, figures: bool = True,
-                  command: str = "", log=None) -> BenchmarkResult:
+                  command: str = "", log=None, skip_corrupt: bool = False) -> BenchmarkResult:
     """Run every tracker of ``suite`` on every sequence, score each run, and write the
     comparison (``report.html``, ``comparison.csv``, ``comparison.json``) into ``out_dir``.
 
@@ -569,6 +569,9 @@ def run_benchmark(suite: Suite, out_dir: str | os.PathLike[str], *, quiet: bool 
         The command line, recorded in the outputs.
     log : callable, optional
         Called with one line of text after each run (progress for long benchmarks).
+    skip_corrupt : bool
+        Open the sequences leniently (``--skip-corrupt``: missing or corrupt frames replaced,
+        a truncated video's decodable frames used, each with a warning).
 
     Returns
     -------
@@ -596,7 +599,7 @@ def run_benchmark(suite: Suite, out_dir: str | os.PathLike[str], *, quiet: bool 
                     log(f"skipped {s.name}: {reason}")
             else:
                 try:
-                    opened[s.name] = _open(s)
+                    opened[s.name] = _open(s, skip_corrupt)
                 except Exception as exc:  # unreadable input: every tracker's row says so
                     opened[s.name] = exc  # type: ignore[assignment]
         state = opened[s.name]
@@ -854,7 +857,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
     result = run_benchmark(suite, args.out, quiet=args.quiet, recordings=args.recordings,
                            resume=args.resume, figures=not args.no_figures, command=command,
-                           log=log)
+                           log=log, skip_corrupt=args.skip_corrupt)
     if args.json:
         print_json({"out": str(result.out_dir),
                     "files": {k: str(v) for k, v in result.files.items()},
@@ -903,6 +906,7 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true",
                    help="reuse the runs already finished in DIR instead of running them again")
     p.add_argument("--no-figures", action="store_true", help="no bar charts in the reports")
+    add_skip_corrupt(p)
     add_common(p)
     p.set_defaults(func=_cmd_benchmark, recordings=False)
 
@@ -917,7 +921,8 @@ def _command_line(args: argparse.Namespace) -> str:
             parts += [opt, *val]
     if args.shared_data:
         parts += ["--shared-data", args.shared_data]
-    parts += [flag for flag, on in (("--recordings", args.recordings), ("--resume", args.resume),
-                                    ("--no-figures", args.no_figures), ("--quiet", args.quiet))
-              if on]
+    flags = (("--recordings", args.recordings), ("--resume", args.resume),
+             ("--no-figures", args.no_figures), ("--skip-corrupt", args.skip_corrupt),
+             ("--quiet", args.quiet))
+    parts += [flag for flag, on in flags if on]
     return shlex.join(parts)

@@ -14,10 +14,12 @@ nor a false positive. Per frame:
    removed.
 
 Step 1 and the class part of step 2 apply only to ground truth with a class column
-(``mot.class``, the 9-column MOT16+ layout) and not with ``mot_preprocessing = "off"``
-(TrackEval's ``DO_PREPROC = False``); the flag part applies to every MOTChallenge ground
-truth, as in TrackEval, where 2D MOT15 files (flag -1 or 1) lose nothing. Other formats
-(CAVIAR, PETS, CVAT, hmtt XML) are left alone.
+(column 8: ``mot.class`` of the 9-column MOT16+ layout, ``mot.col8`` of an 8-column file)
+and not with ``mot_preprocessing = "off"`` (TrackEval's ``DO_PREPROC = False``); the flag
+part applies to every MOTChallenge ground truth, as in TrackEval, where 2D MOT15 files
+(flag -1 or 1) lose nothing. Flag and class are truncated to integers as TrackEval's
+``astype(int)`` does. Ground truth without MOTChallenge columns (CAVIAR, PETS, CVAT, hmtt
+XML not converted from a MOTChallenge file) is left alone.
 """
 
 from __future__ import annotations
@@ -68,18 +70,25 @@ class Preprocessed:
 
 def _is_mot(ann: Annotation) -> bool:
     return "mot.columns" in dict(ann.attributes) or any(
-        k.startswith("mot.") for r in ann.records[:1] for k, _ in r.attributes)
+        k.startswith("mot.") for r in ann.records for k, _ in r.attributes)
 
 
-def _class_of(rec, path: str) -> int:
-    v = dict(rec.attributes).get("mot.class")
-    if v is None:
-        return PEDESTRIAN  # a row whose class column is -1
-    c = float(v)
-    if not c.is_integer() or int(c) not in CLASS_NAMES:
-        raise EvaluationError(f"{path}frame {rec.frame}, id {rec.target_id}: MOTChallenge class "
-                              f"{v} is not one of 1..13 ({', '.join(f'{k} {n}' for k, n in CLASS_NAMES.items())}).")
-    return int(c)
+_CLASS_KEYS = ("mot.class", "mot.col8")  # column 8: TrackEval reads it as the class in any
+# file of 8 or more columns
+
+
+def _class_value(rec) -> int | None:
+    """Column 8 as TrackEval reads it (``astype(int)``), None when the row has no class."""
+    a = dict(rec.attributes)
+    for k in _CLASS_KEYS:
+        if k in a:
+            return int(float(a[k]))
+    return None
+
+
+def _flag_zero(rec) -> bool:
+    """Column 7 as TrackEval reads it for ground truth (``astype(int)``) equals 0."""
+    return rec.confidence is not None and int(rec.confidence) == 0
 
 
 def _without(ann: Annotation, drop: set[int]) -> Annotation:
@@ -96,36 +105,53 @@ def _without(ann: Annotation, drop: set[int]) -> Annotation:
 
 
 def preprocess(gt: Annotation, pred: Annotation, mode: MotPreprocessing | str,
-               kind: Kind = Kind.SINGLE) -> Preprocessed:
+               config=None) -> Preprocessed:
     """The ground truth and results as TrackEval scores them (module docstring).
+
+    ``config`` (an :class:`~hmtt.evaluate.EvalConfig`) says which records are scored: only
+    single targets, and the result's low-level tracks never (they are not scored, so they
+    must not take a distractor's match from a scored result either).
 
     Raises
     ------
     EvaluationError
-        A ground-truth class outside 1..13 (TrackEval refuses it too).
+        A ground-truth class outside 1..13 in a frame that has results (TrackEval refuses
+        it there too).
     """
+    from hmtt.evaluate.config import EvalConfig
+    from hmtt.evaluate.matching import select_records
+
     mode = MotPreprocessing(mode)
-    if kind != Kind.SINGLE or not _is_mot(gt):
+    config = config or EvalConfig()
+    if config.kind != Kind.SINGLE or not _is_mot(gt):
         return Preprocessed(gt, pred)
     path = f"{gt.sequence.name}: " if gt.sequence.name else ""
     singles = [r for r in gt.records if r.kind == Kind.SINGLE]
-    has_class = any("mot.class" in dict(r.attributes) for r in singles)
-    classes = {id(r): _class_of(r, path) for r in singles} if has_class else {}
-    flagged = {id(r) for r in singles if r.confidence is not None and r.confidence == 0}
-    use_classes = has_class and mode != MotPreprocessing.OFF
+    flagged = {id(r) for r in singles if _flag_zero(r)}
+    classes = {id(r): _class_value(r) for r in singles}
+    use_classes = mode != MotPreprocessing.OFF and any(c is not None for c in classes.values())
     removed_pred: set[int] = set()
+    other = 0
+    drop_gt = set(flagged)
     if use_classes:
         distractors = _DISTRACTORS | ({6} if mode == MotPreprocessing.MOT20 else set())
         by_frame: dict[int, list] = {}
         for r in singles:
             by_frame.setdefault(r.frame, []).append(r)
         pred_by_frame: dict[int, list] = {}
-        for r in pred.records:
-            if r.kind == Kind.SINGLE:
-                pred_by_frame.setdefault(r.frame, []).append(r)
+        for r in select_records(pred, config, exclude_llt=True):
+            pred_by_frame.setdefault(r.frame, []).append(r)
         for f, gs in by_frame.items():
             ps = pred_by_frame.get(f)
-            if not ps or not any(classes[id(g)] in distractors for g in gs):
+            if not ps:
+                continue
+            for g in gs:  # TrackEval checks the classes of frames with results only
+                c = classes[id(g)]
+                if c is not None and c not in CLASS_NAMES:
+                    raise EvaluationError(
+                        f"{path}frame {g.frame}, id {g.target_id}: MOTChallenge class {c} is "
+                        f"not one of 1..13 ({', '.join(f'{k} {n}' for k, n in CLASS_NAMES.items())}).")
+            if not any(classes[id(g)] in distractors for g in gs):
                 continue
             gs = sorted(gs, key=lambda r: r.target_id)  # hmtt's (frame, id) order
             ps = sorted(ps, key=lambda r: r.target_id)
@@ -135,16 +161,13 @@ def preprocess(gt: Annotation, pred: Annotation, mode: MotPreprocessing | str,
             for i, j in zip(rows, cols):
                 if s[i, j] > _EPS and classes[id(gs[i])] in distractors:
                     removed_pred.add(id(ps[j]))
-    drop_gt = set(flagged)
-    other = 0
-    if use_classes:
         for r in singles:
-            if classes[id(r)] != PEDESTRIAN and id(r) not in flagged:
+            c = classes[id(r)]
+            if c is not None and c != PEDESTRIAN and id(r) not in flagged:
                 drop_gt.add(id(r))
                 other += 1
     if not drop_gt and not removed_pred:
         return Preprocessed(gt, pred)
-    new_gt = _without(gt, drop_gt)
-    new_pred = _without(pred, removed_pred)
-    return Preprocessed(new_gt, new_pred, gt_flagged=len(flagged), gt_other_class=other,
+    return Preprocessed(_without(gt, drop_gt), _without(pred, removed_pred),
+                        gt_flagged=len(flagged), gt_other_class=other,
                         pred_on_distractors=len(removed_pred))

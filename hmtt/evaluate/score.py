@@ -192,7 +192,7 @@ def score(gt: Annotation, pred: Annotation, config: EvalConfig | None = None) ->
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", EvaluationWarning)
         pred = align_first_frame(gt, pred)
-        pre = preprocess(gt, pred, config.mot_preprocessing, config.kind)
+        pre = preprocess(gt, pred, config.mot_preprocessing, config)
         gt, pred = pre.gt, pre.pred
         fd = build_frames(gt, pred, config)
     for w in caught:  # re-issued to the caller, and kept on the result for reports

@@ -60,11 +60,46 @@ def test_mot15_ground_truth_is_untouched(tmp_path):
                                "results_removed_on_distractors": 0}
 
 
-def test_unknown_class_is_refused(tmp_path):
-    _write(tmp_path / "gt.txt", [(1, 1, 0, 0, 10, 10, 1, 14, 1.0)])
+def test_unknown_class_is_refused_where_trackeval_refuses_it(tmp_path):
+    _write(tmp_path / "gt.txt", [(1, 1, 0, 0, 10, 10, 1, 14, 1.0), (2, 1, 0, 0, 10, 10, 1, 1, 1)])
     _write(tmp_path / "pred.txt", [(1, 5, 0, 0, 10, 10, 1, -1, -1, -1)])
+    gt, pred = mot.read(tmp_path / "gt.txt"), mot.read(tmp_path / "pred.txt")
     with pytest.raises(EvaluationError, match="class 14"):
-        score(mot.read(tmp_path / "gt.txt"), mot.read(tmp_path / "pred.txt"))
+        score(gt, pred)
+    # TrackEval checks only frames with results, and not without preprocessing
+    assert score(gt, pred, EvalConfig(mot_preprocessing="off")).clear.TP == 1
+    _write(tmp_path / "late.txt", [(2, 5, 0, 0, 10, 10, 1, -1, -1, -1)])
+    s = score(gt, mot.read(tmp_path / "late.txt"))  # class 14 is in frame 1: dropped there
+    assert (s.clear.n_gt, s.clear.TP) == (1, 1)
+
+
+def test_low_level_tracks_do_not_take_a_distractors_match():
+    # the result's LLT records (level = llt) are never scored: they must not win the
+    # distractor match from the scored track 11, as TrackEval, fed tracks.txt, never sees them
+    from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord, attrs
+    from hmtt.geometry import Box
+
+    gt = mot.parse_text("1,1,0,0,100,100,1,1,1\n1,2,10,0,100,100,1,8,1\n")
+    recs = (TargetRecord(frame=1, target_id=11, kind=Kind.SINGLE, box=Box(2, 0, 100, 100)),
+            TargetRecord(frame=1, target_id=50, kind=Kind.SINGLE, box=Box(0, 0, 100, 100)))
+    pred = Annotation(sequence=SequenceInfo(name="", first_frame=1), records=recs, targets=(
+        Target(11, Kind.SINGLE), Target(50, Kind.SINGLE, attributes=attrs({"level": "llt"}))))
+    s = score(gt, pred)
+    assert (s.clear.TP, s.clear.FN, s.preprocessing["results_removed_on_distractors"]) == (1, 0, 0)
+
+
+def test_flag_and_class_read_as_trackeval_casts_them():
+    # mixed column counts (no mot.columns): still MOTChallenge; a 0.5 flag is int 0 (dropped);
+    # column 8 of an 8-column row is the class
+    gt = mot.parse_text("1,1,10,10,40,100,1\n1,2,200,10,40,100,0.5,1,1\n"
+                        "1,3,400,10,40,100,1,8\n")
+    pred = mot.parse_text("1,7,10,10,40,100,1,-1,-1,-1\n1,8,200,10,40,100,1,-1,-1,-1\n"
+                          "1,9,400,10,40,100,1,-1,-1,-1\n")
+    s = score(gt, pred)
+    # 1 scored; 2 flag 0.5 -> 0 dropped (its result 8 is a FP); 3 a distractor: 9 removed
+    assert (s.clear.n_gt, s.clear.n_pred, s.clear.TP, s.clear.FP) == (1, 2, 1, 1)
+    assert s.preprocessing == {"gt_removed_flag_0": 1, "gt_removed_not_pedestrian": 1,
+                               "results_removed_on_distractors": 1}
 
 
 def _trackeval_mot(root, seq, n_frames, benchmark):
