@@ -441,9 +441,8 @@ def _run_pair(seq_entry: SuiteSequence, sequence: Sequence, gt: Annotation,
               recordings: bool, figures: bool = True) -> Row:
     """Run one tracker on one sequence and score it with :func:`evaluate_run`."""
     from hmtt.cli.eval import _with_sequence
-    from hmtt.cli.eval_run import _class_colours, _flat_params, evaluate_run
+    from hmtt.cli.eval_run import evaluate_run, run_parameters, tracker_layers
     from hmtt.pipeline import get_tracker, with_low_level
-    from hmtt.reports.recording import TrackerLayers
 
     row = Row(seq_entry.name, tracker.name, tracker.display, tracker.tracker, "error",
               folder=str(folder))
@@ -465,17 +464,8 @@ def _run_pair(seq_entry: SuiteSequence, sequence: Sequence, gt: Annotation,
     if not isinstance(fps, (int, float)) or isinstance(fps, bool):
         n = summary.get("frames") or len(sequence)
         fps = n / track_seconds if track_seconds > 0 else None
-    layers = None
-    if recordings and (out.low_level is not None or out.blobs is not None
-                       or out.class_maps is not None):
-        maps = out.class_maps
-        layers = TrackerLayers(low_level=out.low_level, blobs=out.blobs,
-                               class_map=maps.get if maps is not None else None,
-                               class_names=dict(out.class_names),
-                               class_colours=_class_colours(out.class_names))
-    params = {f"tracker.{k}": v for k, v in summary.items() if k not in ("seconds", "fps")}
-    for k, v in _flat_params(out.parameters or {}).items():
-        params.setdefault(f"tracker.{k}", v)
+    layers = tracker_layers(out) if recordings else None
+    params = run_parameters(out)
     result = with_low_level(out.result, out.low_level)
     with warnings.catch_warnings(record=True) as caught:  # e.g. frames renumbered
         warnings.simplefilter("always")

@@ -110,25 +110,42 @@ def _run_tracker(name: str, sequence, *, quiet: bool, keep_layers: bool, config=
     ``H × W`` byte map per frame)."""
     _check_tracker(name)
     from hmtt.pipeline import get_tracker, with_low_level
-    from hmtt.reports.recording import TrackerLayers
 
     out = get_tracker(name)(sequence, config=config, regions=regions, quiet=quiet,
                             keep_layers=keep_layers)
     if not isinstance(getattr(out, "result", None), Annotation):
         raise HmttError(f"tracker {name!r} returned {type(out).__name__} without a result "
                         "annotation.")
-    layers = None
-    if out.low_level is not None or out.blobs is not None or out.class_maps is not None:
-        maps = out.class_maps
-        layers = TrackerLayers(low_level=out.low_level, blobs=out.blobs,
-                               class_map=maps.get if maps is not None else None,
-                               class_names=dict(out.class_names),
-                               class_colours=_class_colours(out.class_names))
-    params = {f"tracker.{k}": v for k, v in (out.summary or {}).items()
-              if k not in ("seconds", "fps")}  # timings vary: kept out of the files
+    return TrackerRun(with_low_level(out.result, out.low_level), tracker_layers(out),
+                      run_parameters(out))
+
+
+def tracker_layers(out):
+    """The recording layers of a tracker's output (low-level tracks, blobs, class maps),
+    or None when it kept none."""
+    from hmtt.reports.recording import TrackerLayers
+
+    if out.low_level is None and out.blobs is None and out.class_maps is None:
+        return None
+    maps = out.class_maps
+    return TrackerLayers(low_level=out.low_level, blobs=out.blobs,
+                         class_map=maps.get if maps is not None else None,
+                         class_names=dict(out.class_names),
+                         class_colours=_class_colours(out.class_names))
+
+
+def _is_timing(key: str) -> bool:
+    return key in ("seconds", "fps") or key.endswith(("_seconds", "_fps"))
+
+
+def run_parameters(out) -> dict:
+    """``tracker.*`` run parameters: the tracker's summary and configuration, without its
+    timings (``seconds``, ``fps``, ``*_seconds``, ``*_fps``), which vary from run to run
+    and would break the byte-identical outputs."""
+    params = {f"tracker.{k}": v for k, v in (out.summary or {}).items() if not _is_timing(k)}
     for k, v in _flat_params(out.parameters or {}).items():
         params.setdefault(f"tracker.{k}", v)
-    return TrackerRun(with_low_level(out.result, out.low_level), layers, params)
+    return params
 
 
 def _flat_params(obj: Mapping, prefix: str = "") -> dict[str, object]:

@@ -301,6 +301,22 @@ def test_run_takes_the_trackers_config(tmp_path, capsys):
     assert "nothing is run" in capsys.readouterr().err
 
 
+def test_hmtt_run_outputs_are_byte_identical(tmp_path):
+    # the hmtt tracker's summary carries timings (training_seconds, stage_seconds,
+    # tracking_fps, motion_fps): they must stay out of metrics.json and report.html
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[detection]\ntraining_frames = 5\nthreshold_frames = 3\n")
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        assert _eval_main(["run", "synth:groups:0:160x120:20", "--config", str(cfg), "--out",
+                           str(out), "-q", "--no-recording"]) == 0
+    for name in ("metrics.json", "metrics.csv", "report.html"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+    params = json.loads((outs[0] / "metrics.json").read_text("utf-8"))["run"]["parameters"]
+    assert "tracker.hlt_targets" in params
+    assert not [k for k in params if k.endswith(("seconds", "fps"))]
+
+
 @pytest.mark.skipif(not Path("/usr/bin/chromium").exists(),
                     reason="headless check needs /usr/bin/chromium (apt-get install chromium)")
 def test_run_report_opens_in_headless_chromium(tmp_path, capsys):
