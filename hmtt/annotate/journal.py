@@ -73,6 +73,8 @@ class Journal:
                 e = json.loads(line)
                 if not isinstance(e, dict) or "op" not in e:
                     raise ValueError("not a journal entry")
+                if not (isinstance(e.get("v"), int) and e["v"] > JOURNAL_VERSION):
+                    _check_entry(e)  # (a newer version is refused below, whatever it holds)
             except ValueError as exc:
                 if i == len(body):  # a complete but garbled last line: also a cut write
                     torn = True
@@ -120,7 +122,21 @@ class Journal:
         atomic_write_bytes(self.path, text.encode())
 
 
-def undo_stacks(entries: list[dict[str, Any]]) -> tuple[list[int], list[int]]:
+def _check_entry(e: dict[str, Any]) -> None:
+    """The keys every entry of its kind needs (ValueError naming the missing one)."""
+    def need(key: str, kind: type) -> None:
+        if not isinstance(e.get(key), kind) or isinstance(e.get(key), bool):
+            raise ValueError(f"{e.get('op')!r} entry without a valid {key!r}")
+
+    need("n", int)
+    need("op", str)
+    if e["op"] == "edit":
+        need("diff", dict)
+    elif e["op"] in ("undo", "redo"):
+        need("ref", int)
+
+
+def undo_stacks(entries: list[dict[str, Any]], where: str = "journal") -> tuple[list[int], list[int]]:
     """``(done, undone)``: the ``n`` of edits that undo would revert (last one last) and of
     those redo would re-apply (next one last), replaying the journal."""
     done: list[int] = []
@@ -134,13 +150,15 @@ def undo_stacks(entries: list[dict[str, Any]]) -> tuple[list[int], list[int]]:
             undone = []
         elif op == "undo":
             if not done or done[-1] != e["ref"]:
-                raise AnnotationError(f"journal entry {e['n']}: undo of {e['ref']} does not "
-                                      "follow the edits.")
+                raise AnnotationError(f"{where}, entry {e['n']}: undo of {e['ref']} does not "
+                                      "follow the edits; move the journal away to keep editing "
+                                      "(the annotation file itself is intact).")
             undone.append(done.pop())
         elif op == "redo":
             if not undone or undone[-1] != e["ref"]:
-                raise AnnotationError(f"journal entry {e['n']}: redo of {e['ref']} does not "
-                                      "follow the undos.")
+                raise AnnotationError(f"{where}, entry {e['n']}: redo of {e['ref']} does not "
+                                      "follow the undos; move the journal away to keep editing "
+                                      "(the annotation file itself is intact).")
             done.append(undone.pop())
         else:
             raise AnnotationError(f"journal entry {e.get('n')}: unknown op {op!r}.")

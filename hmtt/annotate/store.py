@@ -380,6 +380,16 @@ class AnnotationStore:
         the annotation as it reads back from the file. When the format could not hold all
         of ``new``, :attr:`last_unsaved` summarises the difference (else None)."""
         old = self.annotation
+        try:
+            now = sha256_file(self.path)
+        except OSError as exc:
+            raise AnnotationError(f"{self.path}: cannot read it back before saving "
+                                  f"({exc.strerror or exc}); nothing was saved.") from None
+        if now != self._digest:  # another program wrote it while this command ran
+            raise AnnotationError(f"{self.path}: changed by another program while this command "
+                                  "ran; nothing was saved, the other program's version is kept "
+                                  "(run the command again: that change becomes a barrier undo "
+                                  "does not cross).")
         canonical, data, losses = self._serialise(new)
         digest = hashlib.sha256(data).hexdigest()
         entries = self.entries()
@@ -415,23 +425,41 @@ class AnnotationStore:
         return self.commit(fn(self.annotation), command)
 
     def undo(self, steps: int = 1) -> list[dict[str, Any]]:
-        """Undo the last ``steps`` edits; returns the entries undone."""
+        """Undo the last ``steps`` edits; returns the entries undone. Fewer than ``steps``
+        available: :class:`AnnotationError` before anything changes."""
+        self._check_steps(steps, undo=True)
         return [self._step(undo=True) for _ in range(steps)]
 
     def redo(self, steps: int = 1) -> list[dict[str, Any]]:
-        """Redo the last ``steps`` undone edits; returns the entries redone."""
+        """Redo the last ``steps`` undone edits; returns the entries redone (all or none,
+        as :meth:`undo`)."""
+        self._check_steps(steps, undo=False)
         return [self._step(undo=False) for _ in range(steps)]
+
+    def _check_steps(self, steps: int, *, undo: bool) -> None:
+        what = "undo" if undo else "redo"
+        if steps < 1:
+            raise AnnotationError(f"the number of steps to {what} must be >= 1. Got {steps}.")
+        done, undone = undo_stacks(self.entries(), str(self.journal.path))
+        available = len(done if undo else undone)
+        if available and steps > available:
+            raise AnnotationError(f"{self.path}: {steps} steps to {what} asked, only "
+                                  f"{available} can be; nothing was changed.")
 
     def _step(self, *, undo: bool) -> dict[str, Any]:
         entries = self.entries()
-        done, undone = undo_stacks(entries)
+        done, undone = undo_stacks(entries, str(self.journal.path))
         stack = done if undo else undone
         if not stack:
             last_barrier = next((e for e in reversed(entries)
                                  if e["op"] in ("init", "base", "external")), None)
-            why = "" if last_barrier is None else (
-                f" (the journal starts over at entry {last_barrier['n']}: "
-                f"{last_barrier.get('command', last_barrier['op'])})")
+            since = entries[entries.index(last_barrier) + 1:] if last_barrier else entries
+            if not undo and any(e["op"] == "undo" for e in since):
+                why = " (an edit since the last undo cleared what could be redone)"
+            else:
+                why = "" if last_barrier is None else (
+                    f" (the journal starts over at entry {last_barrier['n']}: "
+                    f"{last_barrier.get('command', last_barrier['op'])})")
             raise AnnotationError(f"{self.path}: nothing to {'undo' if undo else 'redo'}{why}.")
         k = stack[-1]
         target = next(e for e in entries if e["n"] == k)
@@ -449,9 +477,9 @@ def describe_entry(e: dict[str, Any]) -> str:
     """One line of ``hmtt-annotate log``."""
     op = e["op"]
     cmd = e.get("command", "")
-    if op in ("undo", "redo"):
-        return f"{e['n']:>4}  {op:<8} entry {e['ref']}: {cmd}"
     first = cmd.splitlines()[0] if cmd else ""
     more = f" (+{len(cmd.splitlines()) - 1} lines)" if cmd.count("\n") else ""
+    if op in ("undo", "redo"):
+        return f"{e['n']:>4}  {op:<8} entry {e['ref']}: {first}{more}"
     return f"{e['n']:>4}  {op:<8} {first}{more}"
 

@@ -29,8 +29,11 @@ SEQUENCE_ATTR = "sequence"  # annotation attribute: the sequence spec given to i
 def _store(args):
     from hmtt.annotate.store import AnnotationStore
 
-    return AnnotationStore(args.gt_file, format=getattr(args, "format", None),
-                           timeout=args.wait).open()
+    store = AnnotationStore(args.gt_file, format=getattr(args, "format", None),
+                            timeout=args.wait).open()
+    for note in store.recovered:  # what opening repaired or noticed (a crash, an outside edit)
+        print(f"hmtt-annotate: note: {args.gt_file}: {note}", file=sys.stderr)
+    return store
 
 
 def _add_store_args(p: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
@@ -49,6 +52,16 @@ def _warn_losses(store) -> None:
         print(f"hmtt-annotate: warning: the {store.format} file could not keep all of this "
               f"edit ({store.last_unsaved} differ once saved); convert to hmtt XML to keep "
               "everything", file=sys.stderr)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1. Got {text!r}.") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1. Got {text!r}.")
+    return v
 
 
 def _sequence_loader(gt_file: str, ann, skip_corrupt: bool = False):
@@ -274,13 +287,17 @@ def _cmd_apply(args) -> int:
     if args.edits == "-":
         text, source = sys.stdin.read(), "<stdin>"
     else:
+        from hmtt.errors import FormatError
+
         try:
             text = Path(args.edits).read_text(encoding="utf-8")
         except OSError as exc:
-            from hmtt.errors import FormatError
-
             raise FormatError(f"cannot read the script: {exc.strerror or exc}",
                               path=args.edits) from None
+        except UnicodeDecodeError as exc:
+            line = Path(args.edits).read_bytes()[:exc.start].count(b"\n") + 1
+            raise FormatError(f"the script is not UTF-8 text (byte {exc.start})",
+                              path=args.edits, line=line) from None
         source = args.edits
     commands = parse_script(text, source=source)
     with _store(args) as store:
@@ -354,7 +371,7 @@ def _cmd_log(args) -> int:
 
         raise AnnotationError(f"{args.gt_file}: no such annotation file.")
     entries, torn = Journal(journal_path(args.gt_file)).read()
-    done, undone = undo_stacks(entries)
+    done, undone = undo_stacks(entries, str(journal_path(args.gt_file)))
     if args.script:
         by_n = {e["n"]: e for e in entries}
         lines = []
@@ -518,7 +535,7 @@ def register(subparsers) -> None:
             f"{what[0].upper() + what[1:]} (from the journal GT.journal). Each {name} is "
             "itself journalled; a new edit clears the redo list."), formatter_class=_RAW)
         p.add_argument("gt_file", metavar="GT", help="the annotation file")
-        p.add_argument("-n", "--steps", type=int, default=1, metavar="N",
+        p.add_argument("-n", "--steps", type=_positive_int, default=1, metavar="N",
                        help="how many (default 1)")
         _add_store_args(p)
         p.set_defaults(func=_cmd_undo)

@@ -232,3 +232,49 @@ def test_a_newer_journal_is_refused(small, tmp_path):
     Journal(journal_path(gt)).append({"v": 99, "n": 2, "op": "edit"})
     with pytest.raises(AnnotationError, match="journal version 99 is newer"):
         AnnotationStore(gt).open()
+
+
+def test_undo_more_steps_than_there_are_changes_nothing(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        for k in range(2):
+            st.commit(edits.relabel(st.annotation, 1, f"x{k}"), f"relabel 1 x{k}")
+        before, n_entries = gt.read_bytes(), len(st.entries())
+        with pytest.raises(AnnotationError, match="3 steps to undo asked, only 2 can be"):
+            st.undo(3)
+        assert gt.read_bytes() == before and len(st.entries()) == n_entries
+        st.undo(2)
+        with pytest.raises(AnnotationError, match="must be >= 1"):
+            st.redo(0)
+        st.commit(edits.relabel(st.annotation, 1, "y"), "relabel 1 y")
+        with pytest.raises(AnnotationError, match="an edit since the last undo cleared"):
+            st.redo()
+
+
+def test_a_change_by_another_program_during_a_command_is_not_overwritten(small, tmp_path):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        theirs = gt.read_bytes().replace(b'version="1"', b'version="1" ', 1)
+        gt.write_bytes(theirs)  # written while this store had the file open
+        with pytest.raises(AnnotationError, match="changed by another program"):
+            st.commit(edits.relabel(st.annotation, 1, "x"), "relabel 1 x")
+        assert gt.read_bytes() == theirs and [e["op"] for e in st.entries()] == ["init"]
+    with AnnotationStore(gt) as st:  # reopened: the change is a barrier, then edits go on
+        assert [e["op"] for e in st.entries()] == ["init", "external"]
+        st.commit(edits.relabel(st.annotation, 1, "x"), "relabel 1 x")
+
+
+@pytest.mark.parametrize("drop", ["n", "diff"])
+def test_a_journal_entry_missing_a_key_names_the_journal_and_line(small, tmp_path, drop):
+    gt = tmp_path / "GT.xml"
+    with AnnotationStore.create(gt, small, command="init") as st:
+        st.commit(edits.relabel(st.annotation, 1, "x"), "relabel 1 x")
+        st.commit(edits.relabel(st.annotation, 1, "y"), "relabel 1 y")
+    jp = journal_path(gt)
+    lines = jp.read_text().splitlines()
+    e = json.loads(lines[1])
+    del e[drop]
+    lines[1] = json.dumps(e)
+    jp.write_text("\n".join(lines) + "\n")
+    with pytest.raises(AnnotationError, match=rf"line 2: corrupt journal entry .*'{drop}'"):
+        AnnotationStore(gt).open()

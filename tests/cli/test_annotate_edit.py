@@ -308,3 +308,20 @@ def test_init_from_tracker(capsys, tmp_path, seq_dir, monkeypatch):
         ("unreviewed", 0, 11)]
     code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "x.xml", "--from-tracker", "hmtt")
     assert code == 1 and "available trackers: fake" in err
+
+
+def test_bad_steps_and_a_non_utf8_script(capsys, gt, tmp_path):
+    code, _, err = run(capsys, "undo", gt, "-n", "0")
+    assert code == 2 and "expected an integer >= 1" in err
+    script = tmp_path / "bad.txt"
+    script.write_bytes(b"relabel 1 x\n\xff\xfe\n")
+    before = gt.read_bytes()
+    code, _, err = run(capsys, "apply", gt, script)
+    assert code == 1 and f"{script}, line 2" in err and "not UTF-8" in err
+    assert gt.read_bytes() == before
+
+
+def test_an_outside_change_is_noted_when_the_next_command_opens_the_file(capsys, gt):
+    gt.write_bytes(gt.read_bytes().replace(b'version="1"', b'version="1" ', 1))
+    code, _, err = run(capsys, "relabel", gt, "1", "x")
+    assert "note: " in err and "changed outside the tool: undo stops here" in err
