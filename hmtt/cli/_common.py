@@ -20,6 +20,23 @@ class UsageError(HmttError):
     """A bad option value found after parsing (exit 2, like argparse's own usage errors)."""
 
 
+def int_at_least(minimum: int, what: str = "an integer"):
+    """An argparse ``type``: an integer >= ``minimum`` (usage error, exit 2, otherwise)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"expected {what} >= {minimum}. Got {text!r}.")
+        return value
+
+    return parse
+
+
+positive_int = int_at_least(1)
+
+
 def add_skip_corrupt(p) -> None:
     """``--skip-corrupt``: open the SEQUENCE leniently (hmtt.datasets.open_sequence)."""
     p.add_argument("--skip-corrupt", action="store_true",

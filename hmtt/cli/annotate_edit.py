@@ -18,7 +18,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import EXIT_FAIL, EXIT_OK, add_common, add_skip_corrupt, print_json
+from hmtt.cli._common import (EXIT_FAIL, EXIT_OK, add_common, add_skip_corrupt, positive_int,
+                              print_json)
 
 __all__ = ["register"]
 
@@ -52,16 +53,6 @@ def _warn_losses(store) -> None:
         print(f"hmtt-annotate: warning: the {store.format} file could not keep all of this "
               f"edit ({store.last_unsaved} differ once saved); convert to hmtt XML to keep "
               "everything", file=sys.stderr)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1. Got {text!r}.") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1. Got {text!r}.")
-    return v
 
 
 def _sequence_loader(gt_file: str, ann, skip_corrupt: bool = False):
@@ -535,7 +526,7 @@ def register(subparsers) -> None:
             f"{what[0].upper() + what[1:]} (from the journal GT.journal). Each {name} is "
             "itself journalled; a new edit clears the redo list."), formatter_class=_RAW)
         p.add_argument("gt_file", metavar="GT", help="the annotation file")
-        p.add_argument("-n", "--steps", type=_positive_int, default=1, metavar="N",
+        p.add_argument("-n", "--steps", type=positive_int, default=1, metavar="N",
                        help="how many (default 1)")
         _add_store_args(p)
         p.set_defaults(func=_cmd_undo)

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import EXIT_OK, add_common, add_skip_corrupt, print_json
+from hmtt.cli._common import EXIT_OK, add_common, add_skip_corrupt, positive_int, print_json
 from hmtt.annotations import Kind
 from hmtt.errors import AnnotationError, SequenceError
 
@@ -44,16 +44,6 @@ def parse_frames(text: str) -> tuple[int | None, int | None]:
     return a, b
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer. Got {text!r}.")
-    return value
-
-
 def register(subparsers) -> None:
     p = subparsers.add_parser("render", help="draw an annotation on its frames (PNG previews)",
                               description=HELP,
@@ -69,7 +59,7 @@ def register(subparsers) -> None:
                    help="inclusive range of dataset frame numbers (default: the whole sequence)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--sheet", action="store_true", help="also write DIR/sheet.png")
-    p.add_argument("--cols", type=_positive, default=None, metavar="N",
+    p.add_argument("--cols", type=positive_int, default=None, metavar="N",
                    help="contact-sheet columns (default: about square)")
     p.add_argument("--no-events", action="store_true", help="do not list the frame's events")
     p.add_argument("--strip", type=int, action="append", default=[], metavar="ID",

@@ -23,7 +23,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from hmtt.cli._common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, add_common, make_parser, print_json, run
+from hmtt.cli._common import (EXIT_FAIL, EXIT_OK, EXIT_USAGE, add_common, int_at_least, make_parser,
+                              positive_int, print_json, run)
 from hmtt.errors import ConfigError, FrameReadError
 
 __all__ = ["main", "build_parser"]
@@ -56,24 +57,7 @@ def _size(text: str) -> tuple[int, int]:
     return int(m.group(1)), int(m.group(2))
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer. Got {text!r}.") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer. Got {value}.")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer seed. Got {text!r}.") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer seed. Got {value}.")
-    return value
+_seed = int_at_least(0, "an integer seed")
 
 
 def _usage_error(args: argparse.Namespace, message: str) -> int:
@@ -256,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_seed, default=0, metavar="N", help="random seed (default 0)")
     s.add_argument("--size", type=_size, default=None, metavar="WxH",
                    help="frame size (default 384x288; 768x576 on request)")
-    s.add_argument("--frames", type=_positive_int, default=None, metavar="N",
+    s.add_argument("--frames", type=positive_int, default=None, metavar="N",
                    help="number of frames (default: the scenario's)")
     add_common(s)
     s.set_defaults(func=cmd_synth)
@@ -289,9 +273,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(DIR/contact_sheet.png).")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     s.add_argument("--seed", type=_seed, default=0, metavar="N", help="random seed (default 0)")
-    s.add_argument("--frames", type=_positive_int, default=None, metavar="N",
+    s.add_argument("--frames", type=positive_int, default=None, metavar="N",
                    help="number of frames (default: the scenario's, 300)")
-    s.add_argument("--previews", type=_positive_int, default=12, metavar="N",
+    s.add_argument("--previews", type=positive_int, default=12, metavar="N",
                    help="number of preview frames, spread evenly (default 12)")
     add_common(s)
     s.set_defaults(func=cmd_demo)

@@ -312,7 +312,7 @@ def test_init_from_tracker(capsys, tmp_path, seq_dir, monkeypatch):
 
 def test_bad_steps_and_a_non_utf8_script(capsys, gt, tmp_path):
     code, _, err = run(capsys, "undo", gt, "-n", "0")
-    assert code == 2 and "expected an integer >= 1" in err
+    assert code == 2 and "expected an integer >= 1. Got '0'" in err
     script = tmp_path / "bad.txt"
     script.write_bytes(b"relabel 1 x\n\xff\xfe\n")
     before = gt.read_bytes()
