@@ -12,6 +12,29 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = ROOT.parent / "shared" / "data"
 
 
+def write_video(path: Path, n: int, size=(64, 48), fps=10.0, *, cut: float | None = None):
+    """Write an MJPG AVI of ``n`` frames whose mean brightness is distinct and return the
+    RGB frames; with ``cut``, keep only that fraction of the file's bytes (a truncated
+    video whose container still announces ``n`` frames)."""
+    import cv2
+    import numpy as np
+
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
+    assert writer.isOpened()
+    frames = []
+    for i in range(n):
+        rgb = np.zeros((size[1], size[0], 3), np.uint8)
+        rgb[...] = (8 * i % 256, 100, 255 - 8 * i % 256)
+        cv2.rectangle(rgb, (2 * i % size[0], 5), (2 * i % size[0] + 8, 20), (255, 255, 255), -1)
+        frames.append(rgb)
+        writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    writer.release()
+    if cut is not None:
+        data = path.read_bytes()
+        path.write_bytes(data[: int(len(data) * cut)])
+    return frames
+
+
 def require(path: Path) -> Path:
     """Skip the calling test when ``path`` (inside the shared data) does not exist."""
     if not path.exists():

@@ -473,19 +473,12 @@ def test_compare_with_must_name_trackers(tmp_path):
 
 
 def test_benchmark_opens_sequences_leniently_with_skip_corrupt(tmp_path):
-    import cv2
-    import numpy as np
-
+    from _shared import write_video
     from hmtt.cli.eval_benchmark import SuiteSequence, _open
     from hmtt.errors import FrameReadError
 
     video = tmp_path / "clip.avi"
-    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (32, 24))
-    for i in range(20):
-        w.write(np.full((24, 32, 3), 10 * i, np.uint8))
-    w.release()
-    data = video.read_bytes()
-    video.write_bytes(data[: len(data) * 6 // 10])  # cut: the container still says 20
+    write_video(video, 20, cut=0.6)  # the container still says 20
     gt = tmp_path / "gt.txt"
     gt.write_text("1,1,1,1,5,5,1,-1,-1,-1\n")
     entry = SuiteSequence(name="v", spec=str(video), gt=gt, gt_format="mot", regions=None,

@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _shared import write_video
 from hmtt.errors import FormatError, FrameReadError, SequenceError
 from hmtt.datasets.sequences import (CorruptFrameWarning, GreyFrameWarning, ImageFolderSequence,
                                      MOTSequence, VideoSequence, check_image_bytes,
@@ -353,19 +354,7 @@ def test_mot_missing_image_dir(tmp_path):
 
 
 # ---------------------------------------------------------------------- video
-def _write_video(path: Path, n: int, size=(64, 48), fps=10.0) -> list[np.ndarray]:
-    """Write ``n`` frames whose mean brightness is distinct; return the RGB frames."""
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
-    assert writer.isOpened()
-    frames = []
-    for i in range(n):
-        rgb = np.zeros((size[1], size[0], 3), np.uint8)
-        rgb[...] = (8 * i % 256, 100, 255 - 8 * i % 256)
-        cv2.rectangle(rgb, (2 * i % size[0], 5), (2 * i % size[0] + 8, 20), (255, 255, 255), -1)
-        frames.append(rgb)
-        writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-    writer.release()
-    return frames
+_write_video = write_video
 
 
 def test_small_video(tmp_path):
