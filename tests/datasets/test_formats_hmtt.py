@@ -227,3 +227,17 @@ def test_format_of_a_utf16_document_is_detected(tmp_path):
     p.write_bytes(text.encode("utf-16"))  # with a BOM
     assert detect_format(p) == "hmtt"
     assert load_annotation(p) == ann
+
+
+@pytest.mark.parametrize("head", [b'<?xml version="1.0"?>\n<!-- no end <hmtt version="1">',
+                                  b'<?xml version="1.0"?>\n<!DOCTYPE hmtt', b"<?xml version"])
+def test_format_detection_ends_on_an_unclosed_comment_or_declaration(tmp_path, head):
+    # an unclosed <!-- after the first bytes made the root-tag scan loop forever
+    # (found by test_structural_mutations_raise_only_hmtt_errors)
+    from hmtt.datasets.formats import _root_tag
+
+    assert _root_tag(head) is None
+    p = tmp_path / "x.xml"
+    p.write_bytes(head)
+    with pytest.raises(FormatError):
+        load_annotation(p)

@@ -98,8 +98,13 @@ def _root_tag(head: bytes) -> str | None:
             return None
         nxt = head[i + 1:i + 2]
         if nxt in (b"?", b"!"):
-            end = head.find(b"-->", i) + 3 if head.startswith(b"<!--", i) else head.find(b">", i) + 1
-            if end <= 0:
+            if head.startswith(b"<!--", i):
+                close = head.find(b"-->", i + 4)
+                end = -1 if close < 0 else close + 3
+            else:
+                close = head.find(b">", i)
+                end = -1 if close < 0 else close + 1
+            if end < 0:  # unclosed comment, declaration or PI: no root element in sight
                 return None
             pos = end
             continue
