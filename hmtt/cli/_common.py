@@ -47,7 +47,10 @@ def add_skip_corrupt(p) -> None:
 
 def add_mot_preprocessing(p) -> None:
     """``--mot-preprocessing``: MOTChallenge's distractor handling (hmtt.evaluate.motchallenge)."""
-    p.add_argument("--mot-preprocessing", choices=["mot17", "mot20", "off"], default="mot17",
+    from hmtt.evaluate.config import MotPreprocessing
+
+    p.add_argument("--mot-preprocessing", choices=[m.value for m in MotPreprocessing],
+                   default=MotPreprocessing.MOT17.value,
                    help="MOTChallenge ground truth with a class column: drop results on "
                         "distractors and non-pedestrian boxes as TrackEval (default mot17; "
                         "off: only flag-0 rows)")

@@ -74,7 +74,7 @@ def _config(args):
 
     kw = {"threshold": args.iou, "match": args.match, "extent": args.extent,
           "backend": args.backend, "kind": args.kind,
-          "mot_preprocessing": getattr(args, "mot_preprocessing", "mot17")}
+          "mot_preprocessing": args.mot_preprocessing}
     if args.event_window is not None:
         kw["event_window"] = args.event_window
     try:

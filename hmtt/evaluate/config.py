@@ -13,7 +13,7 @@ from enum import StrEnum
 
 from hmtt.annotations import Kind
 
-__all__ = ["MatchKind", "Extent", "ClearBackend", "EvalConfig", "DEFAULT_ALPHAS"]
+__all__ = ["MatchKind", "Extent", "ClearBackend", "MotPreprocessing", "EvalConfig", "DEFAULT_ALPHAS"]
 
 
 def _default_alphas() -> tuple[float, ...]:
@@ -39,6 +39,15 @@ class Extent(StrEnum):
 
     FULL = "full"  # full extent, occluded parts included (tracking evaluation)
     VISIBLE = "visible"  # visible part only (segmentation evaluation)
+
+
+class MotPreprocessing(StrEnum):
+    """Which MOTChallenge preprocessing is applied to ground truth with a class column
+    (hmtt.evaluate.motchallenge)."""
+
+    MOT17 = "mot17"  # MOT16 / MOT17 distractor classes (TrackEval's default benchmark)
+    MOT20 = "mot20"  # MOT20: non-MOT vehicles are distractors too
+    OFF = "off"  # no class filtering (TrackEval DO_PREPROC = False): flag-0 rows only
 
 
 class ClearBackend(StrEnum):
@@ -69,21 +78,14 @@ class EvalConfig:
     event_window: int = 50  # largest |frame offset| between an annotated and a computed event that still pairs them (frames)
     llt_attribute: str = "level"  # result Target attribute marking low-level tracks (value "llt")
     mask_samples: int = 128  # polygon vertices per ellipse for ellipse overlap (relative error < 1e-3)
-    mot_preprocessing: str = "mot17"  # MOTChallenge ground truth with a class column: drop results on distractors and non-pedestrian boxes, as TrackEval (mot17, mot20, off; docs/evaluation.md)
+    mot_preprocessing: MotPreprocessing = MotPreprocessing.MOT17  # MOTChallenge ground truth with a class column: drop results on distractors and non-pedestrian boxes, as TrackEval (mot17, mot20, off; docs/evaluation.md)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", Kind(self.kind))
         object.__setattr__(self, "match", MatchKind(self.match))
         object.__setattr__(self, "extent", Extent(self.extent))
         object.__setattr__(self, "backend", ClearBackend(self.backend))
-        from hmtt.evaluate.motchallenge import MotPreprocessing
-
-        try:
-            object.__setattr__(self, "mot_preprocessing", MotPreprocessing(self.mot_preprocessing))
-        except ValueError:
-            raise ValueError("mot_preprocessing must be one of "
-                             f"{', '.join(m.value for m in MotPreprocessing)}. "
-                             f"Got {self.mot_preprocessing!r}.") from None
+        object.__setattr__(self, "mot_preprocessing", MotPreprocessing(self.mot_preprocessing))
         if not (math.isfinite(self.threshold) and 0.0 < self.threshold <= 1.0):
             raise ValueError(f"threshold must be in (0, 1]. Got {self.threshold}.")
         alphas = tuple(float(a) for a in self.alphas)

@@ -25,13 +25,14 @@ XML not converted from a MOTChallenge file) is left alone.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import StrEnum
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from hmtt.annotations import Annotation, Kind
 from hmtt.errors import EvaluationError
+from hmtt.evaluate.config import EvalConfig, MotPreprocessing
+from hmtt.evaluate.matching import select_records
 from hmtt.geometry import iou_boxes
 
 __all__ = ["MotPreprocessing", "Preprocessed", "preprocess", "CLASS_NAMES"]
@@ -42,14 +43,6 @@ CLASS_NAMES = {1: "pedestrian", 2: "person_on_vehicle", 3: "car", 4: "bicycle", 
 PEDESTRIAN = 1
 _DISTRACTORS = frozenset({2, 7, 8, 12})  # MOT16 / MOT17
 _EPS = float(np.finfo(float).eps)
-
-
-class MotPreprocessing(StrEnum):
-    """Which MOTChallenge preprocessing is applied to ground truth with a class column."""
-
-    MOT17 = "mot17"  # MOT16 / MOT17 distractor classes (TrackEval's default benchmark)
-    MOT20 = "mot20"  # MOT20: non-MOT vehicles are distractors too
-    OFF = "off"  # no class filtering (TrackEval DO_PREPROC = False): flag-0 rows only
 
 
 @dataclass(frozen=True)
@@ -104,11 +97,10 @@ def _without(ann: Annotation, drop: set[int]) -> Annotation:
     return ann.replace(records=records, targets=targets)
 
 
-def preprocess(gt: Annotation, pred: Annotation, mode: MotPreprocessing | str,
-               config=None) -> Preprocessed:
+def preprocess(gt: Annotation, pred: Annotation, config: EvalConfig | None = None) -> Preprocessed:
     """The ground truth and results as TrackEval scores them (module docstring).
 
-    ``config`` (an :class:`~hmtt.evaluate.EvalConfig`) says which records are scored: only
+    ``config`` gives the mode (``mot_preprocessing``) and which records are scored: only
     single targets, and the result's low-level tracks never (they are not scored, so they
     must not take a distractor's match from a scored result either).
 
@@ -118,11 +110,8 @@ def preprocess(gt: Annotation, pred: Annotation, mode: MotPreprocessing | str,
         A ground-truth class outside 1..13 in a frame that has results (TrackEval refuses
         it there too).
     """
-    from hmtt.evaluate.config import EvalConfig
-    from hmtt.evaluate.matching import select_records
-
-    mode = MotPreprocessing(mode)
     config = config or EvalConfig()
+    mode = config.mot_preprocessing
     if config.kind != Kind.SINGLE or not _is_mot(gt):
         return Preprocessed(gt, pred)
     path = f"{gt.sequence.name}: " if gt.sequence.name else ""

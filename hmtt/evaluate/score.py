@@ -108,7 +108,7 @@ class Scores:
                        "min_break_frames": self.config.min_break_frames,
                        "track_max_matched_ratio": self.config.track_max_matched_ratio,
                        "event_window": self.config.event_window,
-                       "mot_preprocessing": str(self.config.mot_preprocessing)},
+                       "mot_preprocessing": self.config.mot_preprocessing.value},
             "preprocessing": dict(self.preprocessing),
         })
         return _clean(out)
@@ -192,7 +192,7 @@ def score(gt: Annotation, pred: Annotation, config: EvalConfig | None = None) ->
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", EvaluationWarning)
         pred = align_first_frame(gt, pred)
-        pre = preprocess(gt, pred, config.mot_preprocessing, config)
+        pre = preprocess(gt, pred, config)
         gt, pred = pre.gt, pre.pred
         fd = build_frames(gt, pred, config)
     for w in caught:  # re-issued to the caller, and kept on the result for reports

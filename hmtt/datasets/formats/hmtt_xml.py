@@ -96,26 +96,28 @@ def _attrs_out(parent: etree._Element, items, tag: str = "attr") -> None:
 _INT_MIN, _INT_MAX = -(2 ** 31), 2 ** 31 - 1  # the schema's xs:int
 
 
+def _beyond_xs_int(ann: Annotation):
+    """Where ``ann`` holds an id or frame number outside xs:int, in document order."""
+    def bad(*values) -> bool:
+        return any(v is not None and not _INT_MIN <= int(v) <= _INT_MAX for v in values)
+
+    if bad(ann.sequence.first_frame):
+        yield f"sequence first_frame {ann.sequence.first_frame}"
+    for t in ann.targets:
+        if bad(t.target_id, *t.members):
+            yield f"target {t.target_id} (or one of its members)"
+    for r in ann.records:
+        if bad(r.frame, r.target_id, *(r.members or ())):
+            yield f"frame {r.frame}, target {r.target_id}"
+    for ev in ann.events:
+        if bad(ev.frame, ev.end_frame, ev.group, *ev.targets, *ev.partners):
+            yield f"event {ev.kind.value} at frame {ev.frame}"
+
+
 def _check_ints(ann: Annotation) -> None:
     """Ids and frame numbers the schema can hold (xs:int): a document hmtt writes must be
     one hmtt reads back, so a larger value is refused before anything is written."""
-    def bad(v) -> bool:
-        return v is not None and not (_INT_MIN <= int(v) <= _INT_MAX)
-
-    what = None
-    if bad(ann.sequence.first_frame):
-        what = f"sequence first_frame {ann.sequence.first_frame}"
-    for t in ann.targets:
-        if what is None and (bad(t.target_id) or any(bad(m) for m in t.members)):
-            what = f"target {t.target_id} (or one of its members)"
-    for r in ann.records:
-        if what is None and (bad(r.frame) or bad(r.target_id)
-                             or any(bad(m) for m in (r.members or ()))):
-            what = f"frame {r.frame}, target {r.target_id}"
-    for ev in ann.events:
-        if what is None and (bad(ev.frame) or bad(ev.end_frame) or bad(ev.group)
-                             or any(bad(m) for m in (*ev.targets, *ev.partners))):
-            what = f"event {ev.kind.value} at frame {ev.frame}"
+    what = next(_beyond_xs_int(ann), None)
     if what is not None:
         raise AnnotationError(f"{what}: ids and frame numbers must lie in "
                               f"{_INT_MIN}..{_INT_MAX} (xs:int) to be written as hmtt XML")
