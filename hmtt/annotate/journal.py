@@ -16,7 +16,11 @@ is replaced. Entries::
 * ``undo`` / ``redo`` — ``ref`` is the ``n`` of the edit undone or redone.
 
 ``before``/``after`` are SHA-256 digests of the annotation file's bytes. ``init``, ``base``
-and ``external`` are barriers: undo never goes past them.
+and ``external`` are barriers: undo never goes past them. Entries written by this version
+also hold ``format`` (the file's format, for a file whose content does not tell it) and,
+when some target has no record that a per-frame format could hold, ``pending``: those
+targets, which :mod:`hmtt.annotate.store` adds back while the file is the one the entry
+wrote.
 
 Robustness to a kill at any moment (see :mod:`hmtt.annotate.store`): the journal line is
 written and fsynced, *then* the new file is written atomically. So after a crash either

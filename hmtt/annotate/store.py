@@ -22,6 +22,16 @@ describes exactly what is on disk, whatever the format holds);
 :func:`hmtt._io.atomic_write_bytes` (temporary file, fsync, rename, directory fsync).
 A process killed at any moment leaves the old or the new valid file, and opening the
 store again repairs the journal (see the journal module for the cases).
+
+Targets waiting for a region: CAVIAR, PETS, MOTChallenge and CVAT hold a target only
+through its records, so a target just added (or whose records were all deleted) cannot be
+written. The entry that leaves such targets keeps them (``"pending"``, the targets as
+:func:`~hmtt.annotate.codec.target_to_json` writes them), and opening the file adds them
+back while the file is the one that entry wrote (its ``after`` digest): ``add-target``
+then ``set-region`` works in every format, and the file's bytes stay those of its records.
+An outside change of the file drops them (noted in :attr:`AnnotationStore.recovered`).
+Each entry also records the file's ``"format"``, so a file whose content does not tell
+it (an empty MOTChallenge file not named ``.txt``) reopens without one.
 """
 
 from __future__ import annotations
@@ -42,9 +52,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from hmtt._io import atomic_write_bytes, sha256_file
-from hmtt.annotate.codec import apply_diff, diff, diff_summary, invert_diff
+from hmtt.annotate.codec import (apply_diff, diff, diff_summary, invert_diff, target_from_json,
+                                 target_to_json)
 from hmtt.annotate.journal import JOURNAL_VERSION, Journal, undo_stacks
-from hmtt.annotations import Annotation, Source
+from hmtt.annotations import Annotation, Source, Target
 from hmtt.errors import AnnotationError, LockedError
 
 try:
@@ -222,10 +233,37 @@ def _save(ann: Annotation, path: Path, fmt: str) -> list[str]:
     return list(save_annotation(ann, path, format=fmt) or [])
 
 
-def _detect(path: Path) -> str:
-    from hmtt.datasets.formats import detect_format
+def _detect(path: Path, entries: list[dict[str, Any]], digest: str) -> str:
+    """The format of the file at ``path``: the one the journal recorded when it wrote these
+    very bytes (``after`` is their digest), else the one its content tells."""
+    from hmtt.datasets.formats import detect_format, format_names
+    from hmtt.errors import FormatError
 
-    return detect_format(path)
+    for e in reversed(entries):
+        if e.get("after") == digest and e.get("format") in format_names():
+            return e["format"]
+    try:
+        return detect_format(path)
+    except FormatError:
+        raise AnnotationError(f"{path}: cannot tell its format from the content, and its journal "
+                              "does not record one; give it with --format (one of "
+                              f"{', '.join(format_names())}).") from None
+
+
+def _pending(wanted: Annotation, saved: Annotation) -> tuple[Target, ...]:
+    """The targets of ``wanted`` without any record that the file read back as ``saved``
+    does not hold (a per-frame format holds a target only through its records)."""
+    held = {t.key for t in saved.targets} | {r.key for r in wanted.records}
+    return tuple(t for t in wanted.targets if t.key not in held)
+
+
+def _pending_from(entry: dict[str, Any], where: str) -> tuple[Target, ...]:
+    try:
+        return tuple(target_from_json(d) for d in entry.get("pending", ()))
+    except (KeyError, TypeError, ValueError):
+        raise AnnotationError(f"{where}, entry {entry.get('n')}: bad 'pending' targets; move "
+                              "the journal away to keep editing (the annotation file itself "
+                              "is intact).") from None
 
 
 def _markers_from_records(ann: Annotation) -> Annotation:
@@ -283,15 +321,44 @@ def _comparable(rec):
                     for n, x, y in rec.parts))
 
 
+def _without_additions(saved: Annotation, wanted: Annotation) -> Annotation:
+    """``saved`` without what its format added to ``wanted``: attributes (of the
+    annotation, a target, a record) that ``wanted`` does not have, and the label of a
+    target that had none (a first record's defaults: MOT's class column, CAVIAR's
+    context and role, CVAT's label). Adding is not losing."""
+    def keep(a, b):  # b's attributes, less those a does not name
+        names = {k for k, _ in a}
+        return tuple((k, v) for k, v in b if k in names)
+
+    targets = {t.key: t for t in wanted.targets}
+    records = {(r.frame, r.kind, r.target_id): r for r in wanted.records}
+    out_targets = []
+    for t in saved.targets:
+        w = targets.get(t.key)
+        if w is not None:
+            t = dataclasses.replace(t, attributes=keep(w.attributes, t.attributes),
+                                    label=t.label if w.label else "")
+        out_targets.append(t)
+    out_records = []
+    for r in saved.records:
+        w = records.get((r.frame, r.kind, r.target_id))
+        out_records.append(r if w is None else r.replace(
+            attributes=keep(w.attributes, r.attributes)))
+    return saved.replace(targets=tuple(out_targets), records=tuple(out_records),
+                         attributes=keep(wanted.attributes, saved.attributes))
+
+
 def unsaved_summary(wanted: Annotation, saved: Annotation) -> str | None:
     """What of ``wanted`` a file could not keep, as :func:`diff_summary` words (None when
     it kept everything that matters): records compared by :func:`_comparable`, targets,
     events, sequence info and attributes exactly, except the CVAT outside markers of the
-    targets (:func:`_markers_from_records`)."""
+    targets (:func:`_markers_from_records`) and what the format only added
+    (:func:`_without_additions`)."""
     if wanted == saved:
         return None
     # the outside markers a CVAT writer adds where an edit opened a gap are not a loss
     wanted, saved = _markers_from_records(wanted), _markers_from_records(saved)
+    saved = _without_additions(saved, wanted)
     a = wanted.with_records(_comparable(r) for r in wanted.records)
     b = saved.with_records(_comparable(r) for r in saved.records)
     d = diff(a, b)
@@ -324,6 +391,7 @@ class AnnotationStore:
         self.last_unsaved: str | None = None
         self.last_noop = False
         self.recovered: list[str] = []
+        self.pending: tuple[Target, ...] = ()  # targets waiting for a region (journal-kept)
 
     # ------------------------------------------------------------------ lifecycle
     @classmethod
@@ -341,12 +409,14 @@ class AnnotationStore:
                 from hmtt.datasets.formats import output_format
 
                 store.format = output_format(p)
-            canonical, data, losses = store._serialise(ann)
+            canonical, data, losses, pending = store._serialise(ann)
             digest = hashlib.sha256(data).hexdigest()
-            store.journal.rewrite([{"v": JOURNAL_VERSION, "n": 1, "op": "init",
-                                    "command": command, "t": _now(), "after": digest}])
+            store.journal.rewrite([store._stamp({"v": JOURNAL_VERSION, "n": 1, "op": "init",
+                                                 "command": command, "t": _now(),
+                                                 "after": digest}, pending)])
             _write(p, data)
             store._ann, store._digest, store.last_losses = canonical, digest, losses
+            store.pending = pending
         except BaseException:
             store.lock.release()
             raise
@@ -361,10 +431,10 @@ class AnnotationStore:
                 raise AnnotationError(f"{self.path}: no such annotation file (create one with "
                                       "hmtt-annotate init).")
             self._cleanup_pending()
-            if self.format is None:
-                self.format = _detect(self.path)
-            self._ann = _load(self.path, self.format)
             self._digest = sha256_file(self.path)
+            if self.format is None:
+                self.format = _detect(self.path, self.journal.read()[0], self._digest)
+            self._ann = _load(self.path, self.format)
             self._recover()
         except BaseException:
             self.lock.release()
@@ -417,18 +487,34 @@ class AnnotationStore:
         if changed:
             self.journal.rewrite(entries)
         if not entries:
-            self.journal.append({"v": JOURNAL_VERSION, "n": 1, "op": "base",
-                                 "command": f"open {self.path.name}", "t": _now(),
-                                 "after": self._digest})
+            self.journal.append(self._stamp({"v": JOURNAL_VERSION, "n": 1, "op": "base",
+                                             "command": f"open {self.path.name}", "t": _now(),
+                                             "after": self._digest}))
         elif entries[-1].get("after") != self._digest:
-            self.journal.append({"v": JOURNAL_VERSION, "n": entries[-1]["n"] + 1,
-                                 "op": "external", "command": "changed outside hmtt-annotate",
-                                 "t": _now(), "before": entries[-1].get("after"),
-                                 "after": self._digest})
+            self.journal.append(self._stamp({"v": JOURNAL_VERSION, "n": entries[-1]["n"] + 1,
+                                             "op": "external",
+                                             "command": "changed outside hmtt-annotate",
+                                             "t": _now(), "before": entries[-1].get("after"),
+                                             "after": self._digest}))
             self.recovered.append("the file changed outside the tool: undo stops here")
+            lost = _pending_from(entries[-1], str(self.journal.path))
+            if lost:
+                self.recovered.append(
+                    "dropped the target(s) still waiting for a region (" + ", ".join(
+                        t.kind.who(t.target_id) for t in lost) + "): add them again")
+        else:  # the file is the one the last entry wrote: its targets without records too
+            have = {t.key for t in self._ann.targets}
+            pending = tuple(t for t in _pending_from(entries[-1], str(self.journal.path))
+                            if t.key not in have)
+            if pending:
+                self._ann = self._ann.replace(targets=self._ann.targets + pending)
+            self.pending = pending
 
-    def _serialise(self, ann: Annotation) -> tuple[Annotation, bytes, list[str]]:
-        """``(canonical annotation, bytes, losses)``: ``ann`` as the store's format holds it.
+    def _serialise(self, ann: Annotation
+                   ) -> tuple[Annotation, bytes, list[str], tuple[Target, ...]]:
+        """``(canonical annotation, bytes, losses, pending)``: ``ann`` as the store's format
+        holds it, with the targets that wait for a region (``pending``, :func:`_pending`:
+        the journal keeps them).
 
         hmtt XML is lossless (exact float round trip), so its bytes are made in memory and
         ``ann`` is already canonical; any other format is written into a temporary folder
@@ -436,7 +522,7 @@ class AnnotationStore:
         if self.format == "hmtt":
             from hmtt.datasets.formats.hmtt_xml import to_bytes
 
-            return ann, to_bytes(ann), []
+            return ann, to_bytes(ann), [], ()
         tmpdir = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.pending.",
                                        dir=self.path.parent))
         try:
@@ -446,7 +532,22 @@ class AnnotationStore:
             canonical = _load(tmp, self.format)
         finally:
             shutil.rmtree(tmpdir, ignore_errors=True)
-        return canonical, data, losses
+        pending = _pending(ann, canonical)
+        if pending:
+            from hmtt.datasets.formats._common import recordless_targets
+
+            # not lost: the journal keeps them (see the module docstring)
+            gone = set(recordless_targets(ann.replace(targets=pending)))
+            losses = [x for x in losses if x not in gone]
+            canonical = canonical.replace(targets=canonical.targets + pending)
+        return canonical, data, losses, pending
+
+    def _stamp(self, entry: dict[str, Any], pending: tuple[Target, ...] = ()) -> dict[str, Any]:
+        """``entry`` with the file's format and the targets waiting for a region."""
+        entry["format"] = self.format
+        if pending:
+            entry["pending"] = [target_to_json(t) for t in pending]
+        return entry
 
     # ------------------------------------------------------------------ editing
     def commit(self, new: Annotation, command: str, *, op: str = "edit",
@@ -468,7 +569,7 @@ class AnnotationStore:
                                   "ran; nothing was saved, the other program's version is kept "
                                   "(run the command again: that change becomes a barrier undo "
                                   "does not cross).")
-        canonical, data, losses = self._serialise(new)
+        canonical, data, losses, pending = self._serialise(new)
         # what the file's format could not keep of this edit (e.g. ellipses in CAVIAR)
         self.last_unsaved = unsaved_summary(new, canonical) if op == "edit" else None
         # the no-change check is against the file as it reads now (accepting CVAT's
@@ -490,8 +591,9 @@ class AnnotationStore:
             start = self._serialise(old)[0]
         digest = hashlib.sha256(data).hexdigest()
         n = entries[-1]["n"] + 1 if entries else 1
-        entry: dict[str, Any] = {"v": JOURNAL_VERSION, "n": n, "op": op, "command": command,
-                                 "t": _now(), "before": self._digest, "after": digest}
+        entry: dict[str, Any] = self._stamp({"v": JOURNAL_VERSION, "n": n, "op": op,
+                                             "command": command, "t": _now(),
+                                             "before": self._digest, "after": digest}, pending)
         if op == "edit":
             entry["diff"] = diff(start, canonical)
         else:
@@ -511,6 +613,7 @@ class AnnotationStore:
             raise AnnotationError(f"{self.path}: cannot save ({exc.strerror or exc}); the file "
                                   "is unchanged.") from None
         self._ann, self._digest, self.last_losses = canonical, digest, losses
+        self.pending = pending
         return canonical
 
     def edit(self, fn: Callable[[Annotation], Annotation], command: str) -> Annotation:

@@ -48,7 +48,12 @@ def _add_store_args(p: argparse.ArgumentParser, *, json_flag: bool = True) -> No
     add_common(p, json_flag=json_flag)
 
 
-def _warn_losses(store) -> None:
+def _warn_losses(store, quiet: bool = False) -> None:
+    if store.pending and not quiet:
+        who = ", ".join(t.kind.who(t.target_id) for t in store.pending)
+        print(f"hmtt-annotate: note: {store.path}: {who} {'has' if len(store.pending) == 1 else 'have'} "
+              f"no region yet; a {store.format} file holds a target only through its records, "
+              "so its journal keeps it until set-region gives it one", file=sys.stderr)
     for loss in store.last_losses:
         print(f"hmtt-annotate: warning: the {store.format} format loses {loss}", file=sys.stderr)
     if store.last_unsaved:
@@ -174,7 +179,7 @@ def _cmd_edit(args) -> int:
         ctx = _context(args, store)
         new = cmd.apply(store.annotation, ctx)
         store.commit(new, cmd.text())
-        _warn_losses(store)
+        _warn_losses(store, args.quiet)
         _report(args, store, cmd.text(), ctx)
     return EXIT_OK
 
@@ -286,7 +291,7 @@ def _cmd_init(args) -> int:
     store = AnnotationStore.create(args.out, ann, command=command, format=args.format,
                                    overwrite=args.force)
     try:
-        _warn_losses(store)
+        _warn_losses(store, args.quiet)
         if SEQUENCE_ATTR not in dict(store.annotation.attributes):
             print(f"hmtt-annotate: warning: the {store.format} format cannot keep the sequence "
                   f"{spec!r}: propagate on {args.out} will need --sequence {shlex.quote(spec)}",
@@ -354,7 +359,7 @@ def _cmd_apply(args) -> int:
         body = "\n".join(c.text() for c in commands)
         entry_cmd = f"# apply {source}\n{body}"
         store.commit(new, entry_cmd)
-        _warn_losses(store)
+        _warn_losses(store, args.quiet)
         _report(args, store, entry_cmd, ctx)
     return EXIT_OK
 

@@ -1,0 +1,101 @@
+"""A target added to a file whose format holds targets only through their records (CVAT,
+PETS, MOTChallenge, CAVIAR) is kept in the journal until it gets its first region, so
+``add-target`` then ``set-region`` works in every format; an empty MOT file made by init
+reopens without --format."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from hmtt.annotate.store import AnnotationStore, journal_path
+from hmtt.cli.annotate import main
+from hmtt.datasets.formats import load_annotation
+
+SEQ = "synth:groups:0:64x64:6"
+PER_FRAME = ("cvat", "pets", "mot", "caviar")
+
+
+def _init(tmp_path, fmt, capsys):
+    gt = tmp_path / f"gt.{fmt}"  # a suffix that names no format: only --format tells it
+    assert main(["init", SEQ, "--out", str(gt), "--format", fmt, "-q"]) == 0
+    capsys.readouterr()
+    return gt
+
+
+@pytest.mark.parametrize("fmt", PER_FRAME)
+def test_add_target_then_set_region_works_in_every_format(tmp_path, capsys, fmt):
+    gt = _init(tmp_path, fmt, capsys)
+    assert main(["add-target", str(gt)]) == 0
+    out, err = capsys.readouterr()
+    assert "entry 2: add-target (-0 +1 targets" in out
+    assert "not written" not in err and "could not keep" not in err
+    assert "target 0 has no region yet" in err  # said, not silent
+    assert main(["set-region", str(gt), "0", "3", "box", "10", "10", "20", "40"]) == 0
+    err = capsys.readouterr().err
+    # the format's defaults for a first record (MOT's class, CAVIAR's context) are no loss
+    assert "could not keep" not in err and "no region yet" not in err
+    got = load_annotation(gt, fmt)
+    assert [(r.frame, r.target_id, r.box.xywh) for r in got.records] == [(3, 0, (10, 10, 20, 40))]
+    # the file alone holds it now: nothing pending is left in the journal
+    assert "pending" not in json.loads(journal_path(gt).read_text().splitlines()[-1])
+
+
+@pytest.mark.parametrize("fmt", ("pets", "mot"))
+def test_a_pending_target_is_undone_redone_and_takes_its_id(tmp_path, capsys, fmt):
+    gt = _init(tmp_path, fmt, capsys)
+    before = gt.read_bytes()
+    assert main(["add-target", str(gt), "-q"]) == 0
+    assert main(["add-target", str(gt), "-q"]) == 0  # the next free id sees the pending 0
+    assert gt.read_bytes() == before  # the file cannot hold them: its bytes are unchanged
+    with AnnotationStore(gt) as store:
+        assert store.annotation.target_ids() == [0, 1]
+    assert main(["undo", str(gt), "-q"]) == 0
+    with AnnotationStore(gt) as store:
+        assert store.annotation.target_ids() == [0]
+    assert main(["redo", str(gt), "-q"]) == 0
+    assert main(["set-region", str(gt), "1", "2", "box", "1", "2", "3", "4", "-q"]) == 0
+    with AnnotationStore(gt) as store:  # 0 still waits for a region, 1 is in the file
+        assert store.annotation.target_ids() == [0, 1]
+    assert load_annotation(gt, fmt).target_ids() == [1]
+    assert main(["delete-target", str(gt), "0", "-q"]) == 0
+    with AnnotationStore(gt) as store:
+        assert store.annotation.target_ids() == [1]
+
+
+def test_a_pending_target_is_dropped_when_the_file_changes_outside(tmp_path, capsys):
+    gt = _init(tmp_path, "pets", capsys)
+    assert main(["add-target", str(gt), "-q"]) == 0
+    gt.write_bytes(gt.read_bytes().replace(b'fname="', b'fname="x'))
+    with AnnotationStore(gt) as store:
+        assert store.annotation.target_ids() == []
+        assert any("target 0" in note for note in store.recovered)
+
+
+def test_an_empty_mot_file_made_by_init_reopens_without_format(tmp_path, capsys):
+    gt = _init(tmp_path, "mot", capsys)
+    assert gt.read_bytes() == b""
+    assert main(["add-target", str(gt), "-q"]) == 0  # the journal knows the format
+    with AnnotationStore(gt) as store:
+        assert store.format == "mot"
+
+
+def test_a_file_whose_format_nothing_tells_names_format_in_the_error(tmp_path, capsys):
+    gt = tmp_path / "gt.mot"
+    gt.write_bytes(b"")
+    assert main(["add-target", str(gt)]) == 1
+    err = capsys.readouterr().err
+    assert str(gt) in err and "--format" in err
+
+
+@pytest.mark.parametrize("fmt", ("cvat", "mot", "caviar"))
+def test_a_new_targets_first_region_warns_of_no_loss(tmp_path, capsys, fmt):
+    # one script: no pending target involved; what the format adds to a first record
+    # (MOT's class and visibility columns, CAVIAR's context and role, CVAT's label and
+    # source) is not something the edit lost
+    gt = _init(tmp_path, fmt, capsys)
+    script = tmp_path / "s.txt"
+    script.write_text("add-target\nset-region 0 3 box 10 10 20 40\n")
+    assert main(["apply", str(gt), str(script), "-q"]) == 0
+    assert "could not keep" not in capsys.readouterr().err
