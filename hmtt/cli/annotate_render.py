@@ -17,7 +17,9 @@ __all__ = ["register", "parse_frames", "render"]
 HELP = """Draw an annotation file on its sequence's frames: contours, ellipses, boxes,
 ids in consistent colours, occluded parts hatched, head/feet marks and the frame's events
 as text. Writes DIR/frame_NNNNNN.png per frame (dataset frame numbers) and, with --sheet,
-DIR/sheet.png, a contact sheet of the rendered frames.
+DIR/sheet.png, a contact sheet of the rendered frames. The low-level tracks of a
+tracker output (hmtt-track's tracks.xml: targets marked level=llt, other views of the
+tracked people) are left out, with a note; --low-level draws them too.
 
 examples:
   hmtt-annotate render gt.xml --sequence synth:groups --frames 100:140 --out previews --sheet
@@ -66,6 +68,9 @@ def register(subparsers) -> None:
     p.add_argument("--cols", type=positive_int, default=None, metavar="N",
                    help="contact-sheet columns (default: about square)")
     p.add_argument("--no-events", action="store_true", help="do not list the frame's events")
+    p.add_argument("--low-level", action="store_true",
+                   help="also draw the low-level tracks of a tracker output (targets marked "
+                        "level=llt; left out by default)")
     p.add_argument("--strip", type=int, action="append", default=[], metavar="ID",
                    help="also write DIR/strip_tID.png, the target's crops over the frames "
                         "(repeatable)")
@@ -142,6 +147,15 @@ def _run(args) -> int:
     from hmtt.datasets.formats import load_annotation
 
     ann = load_annotation(args.file, args.format)
+    if not args.low_level:
+        # a tracks.xml of hmtt-track holds its low-level tracks too (targets marked
+        # level=llt, hmtt.pipeline.with_low_level): not more people to draw
+        people = ann.without_low_level()
+        if (n := len(ann.targets) - len(people.targets)) and not args.quiet:
+            print(f"hmtt-annotate render: note: {args.file}: its {n} low-level track(s) "
+                  "(targets marked level=llt) left out; --low-level draws them",
+                  file=sys.stderr)
+        ann = people
     seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     if ann.sequence.first_frame != seq.first_frame:
         # the file's first frame is the sequence's first image (a MOTChallenge file's frame 1

@@ -220,3 +220,38 @@ def test_render_frames_and_strip_errors(tmp_path, capsys):
     code, _, err = _run(capsys, "render", str(mot), "--sequence", str(scene), "--out", str(out),
                         "--frames", "3-3", "--strip", "5", "-q")
     assert code == 1 and f"{mot}: target 5 has no record in frames 3:3" in err
+
+
+def test_render_leaves_a_tracks_xml_low_level_tracks_out_unless_asked(tmp_path, capsys):
+    # hmtt-track's tracks.xml holds its LLTs as targets marked level=llt (with_low_level):
+    # other views of the tracked people, which render drew as more people
+    from hmtt.annotations import Annotation, SequenceInfo, Target, TargetRecord
+    from hmtt.datasets.formats import save_annotation
+    from hmtt.geometry import Box
+    from hmtt.pipeline import LLT_ID_OFFSET, with_low_level
+
+    info = SequenceInfo("s", 64, 64, 25.0, 0, 2)
+    hlt = Annotation(info, targets=(Target(1),),
+                     records=(TargetRecord(0, 1, box=Box(4, 4, 12, 20)),))
+    llt = Annotation(info, targets=(Target(LLT_ID_OFFSET + 1),),
+                     records=(TargetRecord(0, LLT_ID_OFFSET + 1, box=Box(36, 30, 12, 20)),))
+    tracks, people = tmp_path / "tracks.xml", tmp_path / "people.xml"
+    save_annotation(with_low_level(hlt, llt), tracks, format="hmtt")
+    save_annotation(hlt, people, format="hmtt")
+
+    def png(path, *extra):
+        out = tmp_path / f"p{len(list(tmp_path.iterdir()))}"
+        code, _, err = _run(capsys, "render", str(path), "--sequence", "synth:groups:0:64x64:2",
+                            "--frames", "0", "--out", str(out), *extra)
+        assert code == 0, err
+        return (out / "frame_000000.png").read_bytes(), err
+
+    want, _ = png(people)
+    got, err = png(tracks)
+    assert got == want
+    assert "1 low-level track(s) (targets marked level=llt) left out" in err
+    assert "--low-level" in err
+    drawn, err = png(tracks, "--low-level")
+    assert drawn != want and "left out" not in err
+    _, err = png(tracks, "-q")
+    assert err == ""
