@@ -269,13 +269,17 @@ def test_cvat_round_trip(ann):
         [r.replace(keyframe=True, source=Source.MANUAL) for r in ann.records]
     for t in back.targets:
         track = back.track(t.target_id)
+        markers = [int(f) for f in dict(t.attributes)["cvat.outside"].split()]
         for i, r in enumerate(track):
             if r.keyframe:
                 continue
             assert r.box is not None and r.source == Source.INTERPOLATED
             assert not ann.track(t.target_id)[i].keyframe  # only ever promoted
             prev = next(q for q in reversed(track[:i]) if q.keyframe)
+            # CVAT holds the keyframe before an outside marker up to it
             nxt = next((q for q in track[i + 1:] if q.keyframe), None)
+            if nxt is not None and any(r.frame < m < nxt.frame for m in markers):
+                nxt = None
             assert all(f in {q.frame for q in track} for f in range(prev.frame, r.frame))
             assert (r.occluded, r.attributes) == (prev.occluded, prev.attributes)
             a = np.array(prev.box.xyxy)

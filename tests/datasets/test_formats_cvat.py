@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
 import pytest
 
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord
 from hmtt.datasets.formats import cvat, detect_format, load_annotation, save_annotation
+from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import FormatError
 from hmtt.geometry import Box, Polygon
 
@@ -310,6 +312,50 @@ def test_keyframe_flags_follow_cvat_interpolation(tmp_path):
     assert "the interpolated flag of 1 records" in cvat.losses(ann)[0]
 
 
+def _cvat_interpolation(back):
+    """What CVAT shows for each record of ``back`` (a CVAT read-back): a keyframe's box, or
+    the linear interpolation of the keyframes around it (held after the last one)."""
+    shown = []
+    for t in back.targets:
+        track = back.track(t.target_id)
+        for i, r in enumerate(track):
+            if r.keyframe:
+                shown.append(r.box.xyxy)
+                continue
+            prev = next(q for q in reversed(track[:i]) if q.keyframe)
+            nxt = next((q for q in track[i + 1:] if q.keyframe), None)
+            a = np.array(prev.box.xyxy)
+            shown.append(tuple(a if nxt is None else a + (np.array(nxt.box.xyxy) - a) * (
+                (r.frame - prev.frame) / (nxt.frame - prev.frame))))
+    return shown
+
+
+def test_a_deleted_keyframe_promotes_only_the_records_cvat_cannot_interpolate_again(tmp_path):
+    # keyframes 0, 5, 10 with CVAT's interpolation between them (x 0 -> 10 -> 30); deleting
+    # the keyframe at 5 leaves 1-4 and 6-9 on two lines that meet at no kept keyframe. Two
+    # of them made keyframes (4 and 6, or any pair around 5) give every other one back
+    # exactly; promoting all eight, as the writer did, loses eight interpolated flags
+    meta = "<task><size>11</size><start_frame>0</start_frame><stop_frame>10</stop_frame></task>"
+    xs = [2 * f if f <= 5 else 10 + 4 * (f - 5) for f in range(11)]
+    track = "".join(_box(f, x, keyframe=int(f % 5 == 0)) for f, x in enumerate(xs))
+    p = tmp_path / "d.xml"
+    p.write_bytes(_cvat_doc(meta, f'<track id="0" label="person">{track}</track>'))
+    from hmtt.annotate import edits
+
+    ann = edits.delete_records(load_annotation(p, "cvat"), 0, (5, 5))
+    out = tmp_path / "d2.xml"
+    save_annotation(ann, out, "cvat")
+    back = load_annotation(out, "cvat")
+    assert [r.box.xyxy for r in back.records] == [r.box.xyxy for r in ann.records]
+    promoted = [r.frame for a, r in zip(ann.records, back.records) if r.keyframe and not a.keyframe]
+    assert len(promoted) == 2, promoted
+    assert "the interpolated flag of 2 records" in " ".join(cvat.losses(ann))
+    # and CVAT's own interpolation of the kept keyframes gives every record back
+    assert np.abs(np.array(_cvat_interpolation(back)) - np.array(
+        [r.box.xyxy for r in ann.records])).max() <= 0.011
+    assert cvat.to_bytes(back) == out.read_bytes()
+
+
 def test_rotated_box_is_its_rectangle_and_comes_back_rotated(tmp_path):
     from hmtt.datasets.formats import mot
 
@@ -326,3 +372,59 @@ def test_rotated_box_is_its_rectangle_and_comes_back_rotated(tmp_path):
     out = cvat.to_bytes(load_annotation(p, "cvat")).decode()
     assert 'xtl="0" ytl="0" xbr="20" ybr="10"' in out and 'rotation="90"' in out
     assert cvat.losses(load_annotation(p, "cvat")) == []
+
+
+def _fewest_by_brute_force(ann) -> int:
+    """The fewest keyframes from which CVAT's interpolation gives every record of the
+    track back: every superset of the records' own keyframes tried (a gap starts a new
+    run, after an outside marker; occlusion comes from the keyframe before)."""
+    import itertools
+
+    track = ann.track(0)
+    n = len(track)
+    g = [np.array(r.box.xyxy + (0.0,)) for r in track]
+    run = np.cumsum([0] + [int(b.frame - a.frame > 1) for a, b in zip(track, track[1:])])
+
+    def gives_back(key):
+        for i, r in enumerate(track):
+            if key[i]:
+                continue
+            j = next((j for j in range(i - 1, -1, -1) if key[j]), None)
+            if j is None or run[j] != run[i] or track[j].occluded != r.occluded:
+                return False
+            k = next((k for k in range(i + 1, n) if key[k] and run[k] == run[i]), None)
+            want = g[j] if k is None else g[j] + (g[k] - g[j]) * (
+                (r.frame - track[j].frame) / (track[k].frame - track[j].frame))
+            if np.abs(g[i] - want).max() > 0.011:
+                return False
+        return True
+
+    free = [i for i, r in enumerate(track) if not r.keyframe]
+    for extra in range(len(free) + 1):
+        for chosen in itertools.combinations(free, extra):
+            key = [r.keyframe or i in chosen for i, r in enumerate(track)]
+            if gives_back(key):
+                return sum(key)
+    raise AssertionError("every record a keyframe always works")
+
+
+def test_keyframe_promotion_is_the_fewest_that_cvat_interpolates_back(tmp_path):
+    # small random tracks on a coarse grid (so that records often lie on the lines between
+    # others): x moves by a few whole pixels a frame, some frames missing, some occluded
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        n = int(rng.integers(2, 10))
+        frames = np.sort(rng.choice(14, size=n, replace=False))
+        x = np.cumsum(rng.choice([0, 1, 1, 2, 2, 4], size=n)).astype(float)
+        recs = tuple(TargetRecord(int(f), 0, box=Box(x[i], 10, 10, 20),
+                                  keyframe=bool(rng.random() < 0.3),
+                                  occluded=bool(rng.random() < 0.15))
+                     for i, f in enumerate(frames))
+        recs = tuple(r.replace(source=Source.MANUAL if r.keyframe else Source.INTERPOLATED)
+                     for r in recs)
+        ann = Annotation(SequenceInfo("r", 100, 100, 25.0, 0, 14), targets=(Target(0),),
+                         records=recs)
+        back = cvat.from_tree(parse_xml(cvat.to_bytes(ann)), "mem")
+        assert [r.box for r in back.records] == [r.box for r in ann.records]
+        assert all(b.keyframe for a, b in zip(ann.records, back.records) if a.keyframe)
+        assert sum(r.keyframe for r in back.records) == _fewest_by_brute_force(ann), ann

@@ -35,10 +35,10 @@ Writing (docs/formats.md): outside markers as read for a CVAT track (a gap witho
 a hole CVAT interpolates), at every gap for other tracks, and after every track's last
 record unless that is the task's last frame, never beyond it; a record is written as
 ``keyframe="0"`` only where CVAT's linear interpolation between the keyframes around it
-gives it back (polygons: always keyframes); other annotations are renumbered from 0;
-boxes are derived from ellipses where needed; groups, events, parts and other attributes
-cannot be held (see :func:`losses`). CVAT for *images* (``<image>`` elements) is refused
-with a clear message.
+gives it back, with the fewest other records made keyframes for that (polygons: always
+keyframes); other annotations are renumbered from 0; boxes are derived from ellipses where
+needed; groups, events, parts and other attributes cannot be held (see :func:`losses`).
+CVAT for *images* (``<image>`` elements) is refused with a clear message.
 """
 
 from __future__ import annotations
@@ -356,9 +356,10 @@ def _keyframes(kind: str, rel: list[int], recs: tuple[TargetRecord, ...],
     """The keyframe flag to write per record. CVAT keeps only keyframes and interpolates the
     frames between them again (linearly for boxes, taking occlusion and attributes from the
     keyframe before), so a record read as ``keyframe="0"`` stays one only where CVAT's
-    interpolation gives it back; any other record is written as a keyframe (a polygon's
-    too: CVAT interpolates polygons its own way). Repeated until no record changes, each
-    round one pass over the track."""
+    interpolation gives it back; as few other records as that allows are made keyframes
+    (:func:`_fewest_keyframes`; a polygon's always: CVAT interpolates polygons its own
+    way). A last check promotes any record the interpolation still misses, repeated until
+    no record changes, each round one pass over the track."""
     n = len(recs)
     key = [r.keyframe or kind == "polygon" for r in recs]
     if all(key):
@@ -367,6 +368,7 @@ def _keyframes(kind: str, rel: list[int], recs: tuple[TargetRecord, ...],
     run = [bisect.bisect_right(outs_sorted, f) for f in rel]  # markers before: run index
     geom = [_geometry(kind, r) for r in recs]
     carried = [_carried(r) for r in recs]
+    key = _fewest_keyframes(rel, geom, carried, key, run)
     while True:
         prev, p = [None] * n, None
         for i in range(n):
@@ -395,6 +397,104 @@ def _keyframes(kind: str, rel: list[int], recs: tuple[TargetRecord, ...],
         if new == key:
             return key
         key = new
+
+
+def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tuple],
+                      key: list[bool], run: list[int]) -> list[bool]:
+    """``key`` with the fewest records added as keyframes such that CVAT's interpolation
+    gives every other record back: per run of records between outside markers, its first
+    record is a keyframe (nothing comes before it), and between two consecutive keyframes
+    ``j``, ``k`` every record lies on the line from ``j`` to ``k`` (within
+    ``_INTERPOLATION_TOLERANCE``) and carries ``j``'s occlusion and attributes; after the
+    run's last keyframe every record equals it (CVAT holds it to the marker).
+
+    Each stretch between two keyframes that interpolation does not already give back is a
+    shortest path over its records (``j -> k`` allowed as above), so a deleted keyframe
+    costs the two records around it instead of the whole stretch. Deterministic: the same
+    track always gets the same keyframes."""
+    tol = _INTERPOLATION_TOLERANCE
+    g = np.asarray(geom, float)
+    t = np.asarray(rel, float)
+    ids: dict[tuple, int] = {}
+    cid = np.array([ids.setdefault(c, len(ids)) for c in carried])
+    out = list(key)
+
+    def ends(j: int, last: int) -> np.ndarray:
+        """The records ``k`` in ``(j, last]`` that CVAT interpolates the records between
+        ``j`` and ``k`` back from (the slopes allowed by every record between, per
+        coordinate, form an interval: ``k``'s slope must lie in it). Looked for in windows
+        growing 4x until the interval is empty: no farther ``k`` can be one then."""
+        inf = np.full((1, g.shape[1]), np.inf)
+        width = 32
+        while True:
+            stop = min(last, j + width)
+            d = g[j + 1:stop + 1] - g[j]
+            dt = (t[j + 1:stop + 1] - t[j])[:, None]
+            lo = np.maximum.accumulate((d - tol) / dt, axis=0)
+            hi = np.minimum.accumulate((d + tol) / dt, axis=0)
+            other = np.logical_or.accumulate(cid[j + 1:stop + 1] != cid[j])  # carried differs
+            slope = d / dt
+            ok = (slope >= np.vstack([-inf, lo[:-1]])).all(axis=1) & \
+                (slope <= np.vstack([inf, hi[:-1]])).all(axis=1) & \
+                ~np.concatenate([[False], other[:-1]])
+            if stop == last or other[-1] or (lo[-1] > hi[-1]).any():
+                return np.flatnonzero(ok) + j + 1
+            width *= 4
+
+    def holds(first: int, last: int) -> np.ndarray:
+        """Per record of ``first..last``: whether CVAT, holding its shape to the run's end
+        ``last``, gives every record after it back (same shape and carried values)."""
+        cur = g[first:last + 1]
+        high = np.maximum.accumulate(cur[::-1], axis=0)[::-1]  # max over i..last
+        low = np.minimum.accumulate(cur[::-1], axis=0)[::-1]
+        same = np.append(cid[first + 1:last + 1] == cid[first:last], True)
+        same = np.logical_and.accumulate(same[::-1])[::-1]  # i..last carry the same values
+        out_ = np.ones(len(cur), bool)
+        out_[:-1] = same[:-1] & ((high[1:] - cur[:-1]) <= tol).all(axis=1) & \
+            ((cur[:-1] - low[1:]) <= tol).all(axis=1)
+        return out_
+
+    def path(a: int, last: int, hold: np.ndarray | None) -> None:
+        """Fewest keyframes from ``a`` to ``last``: a keyframe (``hold`` None), or the
+        run's last record, held from the last keyframe (``hold[k - a]``: ``k`` can be
+        that keyframe). Breadth first, so the first end found is reached by the fewest;
+        farthest records first, which usually finds it after a few."""
+        parent: dict[int, int] = {}
+        level, found = [a], None
+        while found is None:
+            reached = []
+            for j in sorted(level, reverse=True):
+                for k in ends(j, last)[::-1].tolist():
+                    if k in parent:
+                        continue
+                    parent[k] = j
+                    reached.append(k)
+                    if (k == last) if hold is None else hold[k - a]:
+                        found = k
+                        break
+                if found is not None:
+                    break
+            level = reached
+        k = found
+        while k != a:
+            out[k] = True
+            k = parent[k]
+
+    start = 0
+    while start < len(rel):
+        end = start
+        while end + 1 < len(rel) and run[end + 1] == run[start]:
+            end += 1
+        out[start] = True
+        forced = [i for i in range(start, end + 1) if out[i]]
+        for a, b in zip(forced, forced[1:]):
+            if b - a > 1 and int(ends(a, b)[-1]) != b:
+                path(a, b, None)
+        hold = holds(forced[-1], end)
+        if not hold[0]:
+            path(forced[-1], end, hold)
+        start = end + 1
+    return out
 
 
 def _shape(track, kind: str, frame: int, r: TargetRecord, *, outside: bool,
