@@ -278,8 +278,18 @@ def run_hmtt(sequence: Sequence, *, config: Any = None, regions: Any = None, qui
         td = clock()
         hr = hlt.update(frame.image, frame.number, lr, foreground=d.foreground,
                         background=det.model.mean_image)
-        handed = ghosts.step(det, frame.image, d, lr, llt)  # from the next frame on (§5.5 top-down)
-        gone = hlt.hand_back(handed) if handed else ()
+        # ghosts go back to the background from the next frame on (§5.5 top-down); the
+        # people of a group standing on one stay foreground, its followers go with it
+        found = ghosts.find(det, frame.image, d, lr)
+        followers: list[int] = []
+        spare = {}
+        for t in found:
+            fol, spare[t.track_id] = hlt.ghost_members(
+                t.track_id, t.blob.mask, lambda m: ghosts.ghost_like(det, frame.image, m),
+                sequence.width, sequence.height)
+            followers.extend(fol)
+        handed = ghosts.hand_back(det, frame.image, d, found, llt, spare)
+        gone = hlt.hand_back(handed, followers) if handed else ()
         stage["detection"] += tb - ta
         stage["lowlevel"] += td - tc
         stage["highlevel"] += (tc - tb) + (clock() - td)

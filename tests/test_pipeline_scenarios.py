@@ -239,3 +239,20 @@ def test_an_hlt_on_a_ghost_leaves_with_it():
     hid = removed[0].targets[0]
     frames = [r.frame for r in out.result.records if r.target_id == hid and r.kind == Kind.SINGLE]
     assert frames and max(frames) == 66
+
+
+def test_a_person_standing_on_its_ghost_keeps_its_identity_when_the_ghost_is_handed_back():
+    # pf-crossing seed 4: target 1 sways in the training window, so the model holds it (a
+    # ghost); HLT 1 is instantiated on the ghost, HLT 2 on the person, and the two blobs
+    # merge into group 5's LLT 26, handed back as a ghost at frame 87 while the person
+    # still stands on it. Before, the whole blob was absorbed — the person's body with it —
+    # HLT 2 lost the person (removed at 89) and HLT 1, the ghost's follower, took it over
+    # at 99 (ids [2, 1], permanently broken). Now HLT 1 goes with the ghost and the
+    # person's part of the blob stays foreground (HighLevelTracker.ghost_members)
+    out, d, per = _run("pf-crossing", 130, seed=4)
+    assert out.summary["ghosts_handed_back"] == [[87, 26]]
+    assert per[1]["result_ids"] == [2], per[1]["result_ids"]
+    assert per[1]["permanently_broken"] == 0 and per[1]["temporarily_broken"] == 0
+    removed = [e.targets for e in out.result.events
+               if e.kind == EventKind.REMOVED and e.frame == 87]
+    assert removed == [(1,)]

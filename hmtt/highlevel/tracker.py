@@ -31,6 +31,7 @@ HLT never interacted with anybody it had followed the group since it appeared, a
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace as dc_replace
 from enum import StrEnum
 
@@ -1196,18 +1197,54 @@ class HighLevelTracker:
         return HLTEvent(EventKind.GROUP, g.created, tuple(sorted(g.members_ever)), (),
                         g.hlt_id, end_frame=max(last, g.created))
 
-    def hand_back(self, llt_ids) -> tuple[HLTEvent, ...]:
+    def ghost_members(self, llt_id: int, blob: Mask, ghost_like: Callable[[Mask], bool],
+                      width: int, height: int) -> tuple[tuple[int, ...], Mask]:
+        """Sort the members of the group tracker whose LLT ``llt_id`` (blob ``blob``) is a
+        ghost about to be handed back (:class:`~hmtt.lowlevel.ghosts.GhostMonitor`; the
+        top-down "incorporation of motionless objects into the background", §5.5): the
+        merged blob of a ghost and of people standing on or beside it is one group
+        observation (§5.5.7.1), but only the ghost is a motionless object.
+
+        A member *followed the ghost* when it has no LLT of its own, its last silhouette
+        lies mostly (at least half) on the blob and that region still looks like a ghost
+        now (``ghost_like``: the GhostMonitor's learnt-over-motion and contrast cues on a
+        mask, before the absorption; a ghost stays where it was seen). Every other member
+        is a person: its ellipse within the blob is spared — left out of the absorption,
+        so it stays foreground.
+
+        Returns the followers' ids (for :meth:`hand_back`) and the spared region (empty
+        when the LLT is not a group's)."""
+        g = self._hlts.get(self._llt_owner.get(llt_id, -1))
+        followers: list[int] = []
+        spare = Mask.empty()
+        if g is None or not g.is_group:
+            return (), spare
+        for mid in sorted(g.members):
+            m = self._hlts.get(mid)
+            if m is None or m.is_group:
+                continue
+            last = m.last_mask
+            if (not m.llts and last is not None and last.area
+                    and 2 * last.intersection(blob).area >= last.area and ghost_like(last)):
+                followers.append(mid)
+            else:
+                spare = spare.union(m.ellipse.to_mask(width, height).intersection(blob))
+        return tuple(followers), spare
+
+    def hand_back(self, llt_ids, followers=()) -> tuple[HLTEvent, ...]:
         """The LLTs ``llt_ids`` were ghosts handed back to the background this frame
         (:class:`~hmtt.lowlevel.ghosts.GhostMonitor`; §5.5's "incorporation of motionless
         objects into the background"): a single HLT instantiated from one of them that
         follows no other LLT was tracking the ghost, not a person, and is removed with
-        them rather than left to an ABT that would latch onto the next person passing by.
-        Other HLTs (one that followed a person before its LLT settled on the ghost, one
-        with other LLTs, group trackers) only lose those LLTs. Returns the ``removed``
-        events; the caller leaves this frame's records of those HLTs out, as for every
-        removal (:meth:`update` drops removed HLTs before the frame's snapshots)."""
+        them rather than left to an ABT that would latch onto the next person passing by;
+        so are the group members ``followers`` that followed the ghost
+        (:meth:`ghost_members`). Other HLTs (one that followed a person before its LLT
+        settled on the ghost, one with other LLTs, group trackers) only lose those LLTs.
+        Returns the ``removed`` events; the caller leaves this frame's records of those
+        HLTs out, as for every removal (:meth:`update` drops removed HLTs before the
+        frame's snapshots)."""
         gone = set(llt_ids)
-        events = []
+        events: list[HLTEvent] = []
         for lid in sorted(gone):
             hid = self._llt_owner.pop(lid, None)
             h = self._hlts.get(hid) if hid is not None else None
@@ -1215,6 +1252,10 @@ class HighLevelTracker:
                 continue
             h.llts.discard(lid)
             if not h.is_group and not h.llts and h.origin_llt in gone:
+                self._remove(hid, events)
+        for hid in sorted(set(followers)):
+            h = self._hlts.get(hid)
+            if h is not None and not h.is_group:
                 self._remove(hid, events)
         return tuple(events)
 

@@ -48,14 +48,23 @@ class GhostMonitor:
         self.config = config or LowLevelConfig()
         self._count: dict[int, int] = {}
         self.handed_back: list[tuple[int, int]] = []  # (frame, LLT id) of every ghost
+        self._frame = -1  # frame of the last find
 
     def step(self, detector: Detector, image: np.ndarray, detection: DetectionResult,
              tracks: LowLevelResult, bank: LowLevelTracker) -> tuple[int, ...]:
-        """Update the counts with this frame; absorb the ghosts and drop their LLTs.
+        """Update the counts with this frame; absorb the ghosts and drop their LLTs
+        (:meth:`find`, then :meth:`hand_back` of all their pixels).
 
         Returns the ids of the LLTs handed back in this frame (their records of this
         frame were already produced by the caller; they have no later records).
         """
+        return self.hand_back(detector, image, detection, self.find(detector, image, detection,
+                                                                     tracks), bank)
+
+    def find(self, detector: Detector, image: np.ndarray, detection: DetectionResult,
+             tracks: LowLevelResult) -> tuple:
+        """Update the counts with this frame and return the LLTs (``tracks``' tracks) that
+        are ghosts now; nothing is absorbed yet (:meth:`hand_back` does it)."""
         cfg = self.config
         if cfg.ghost_frames <= 0 or not detection.ready:
             return ()
@@ -66,19 +75,43 @@ class GhostMonitor:
                 continue
             if math.hypot(float(t.state[1]), float(t.state[3])) >= cfg.ghost_speed:
                 continue
-            if _mean_under(detector.model.kept, t.blob.mask) >= cfg.ghost_kept:
-                continue
-            if detector.ring_contrast(t.blob.mask, image) >= cfg.ghost_contrast:
+            if not self.ghost_like(detector, image, t.blob.mask):
                 continue
             n = self._count.get(t.track_id, 0) + 1
             count[t.track_id] = n
             if n >= cfg.ghost_frames:
                 ghosts.append(t)
         self._count = count
+        self._frame = tracks.frame
+        return tuple(ghosts)
+
+    def ghost_like(self, detector: Detector, image: np.ndarray, mask) -> bool:
+        """Cues 2 and 3 on a region: the model under ``mask`` was learnt over motion and
+        the region stands out from its surroundings less in the frame than in the model."""
+        cfg = self.config
+        return (_mean_under(detector.model.kept, mask) < cfg.ghost_kept
+                and detector.ring_contrast(mask, image) < cfg.ghost_contrast)
+
+    def hand_back(self, detector: Detector, image: np.ndarray, detection: DetectionResult,
+                  ghosts, bank: LowLevelTracker, spare=None) -> tuple[int, ...]:
+        """Absorb the blobs of the LLTs ``ghosts`` (from :meth:`find` this frame) into the
+        background and drop them from the bank. ``spare`` maps an LLT id to a
+        :class:`~hmtt.geometry.Mask` of its blob's pixels to leave out of the absorption
+        (the high level's people standing on the ghost,
+        :meth:`hmtt.highlevel.tracker.HighLevelTracker.ghost_members`); those pixels stay
+        foreground. Returns the ids handed back."""
+        spare = spare or {}
+        fg = detection.foreground
         for t in ghosts:
-            detector.absorb(t.blob.mask, image, detection.foreground)
+            mask, keep = t.blob.mask, spare.get(t.track_id)
+            if keep is not None and keep.area:
+                mask = mask.difference(keep)
+                if fg is not None:
+                    h, w = fg.shape
+                    fg = fg & ~keep.to_full(w, h)
+            detector.absorb(mask, image, fg)
             self._count.pop(t.track_id, None)
-            self.handed_back.append((tracks.frame, t.track_id))
+            self.handed_back.append((self._frame, t.track_id))
         if ghosts:
             bank.drop(t.track_id for t in ghosts)
         return tuple(t.track_id for t in ghosts)

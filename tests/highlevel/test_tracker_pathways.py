@@ -21,6 +21,10 @@ def _rect_blob(x, y, w, h, label=1):
     return blob_from_mask(Mask(0, 0, bits), label=label)
 
 
+def _rect_mask(x, y, w, h):
+    return Mask(x, y, np.ones((h, w), bool))
+
+
 def _tracker_with(*ellipses, cfg=HighLevelConfig()):
     t = HighLevelTracker(cfg)
     for i, e in enumerate(ellipses, start=1):
@@ -335,6 +339,53 @@ def test_an_hlt_that_followed_only_a_handed_back_ghost_is_removed():
     # the others only lose them
     assert t._hlts[2].llts == {9} and t._hlts[3].llts == set() and t._hlts[4].llts == set()
     assert t._llt_owner == {9: 2}
+
+
+def test_a_group_on_a_ghost_loses_the_ghosts_follower_and_spares_its_person():
+    # pf-crossing seed 4 (docs/tracking.md): group 3's LLT 10 is the merged blob of a ghost
+    # (left, x 20-39) and of a person standing beside it (right, x 40-59). Member 1 was last
+    # seen on the ghost (its silhouette wholly in the blob, still ghost-like: it followed
+    # the ghost); member 2 was last seen on the person (ghost_like says no). Member 1 goes
+    # with the ghost; member 2's ellipse within the blob is spared from the absorption.
+    from hmtt.annotations import EventKind
+
+    ghost_side = Ellipse(30.0, 50.0, 40, 16, np.pi / 2)
+    person_side = Ellipse(50.0, 50.0, 40, 16, np.pi / 2)
+    t = _tracker_with(ghost_side, person_side, Ellipse(40.0, 50.0, 44, 40, np.pi / 2))
+    g = t._hlts[3]
+    g.is_group, g.members, g.llts = True, {1, 2}, {10}
+    t._llt_owner[10] = 3
+    blob = _rect_mask(20, 30, 40, 40)
+    t._hlts[1].last_mask = _rect_mask(22, 32, 14, 36)
+    t._hlts[2].last_mask = _rect_mask(44, 32, 14, 36)
+    asked = []
+
+    def ghost_like(m):
+        asked.append(m)
+        return m.x0 < 40
+    followers, spare = t.ghost_members(10, blob, ghost_like, W, H)
+    assert followers == (1,)
+    assert spare == person_side.to_mask(W, H).intersection(blob)
+    assert asked == [t._hlts[1].last_mask, t._hlts[2].last_mask]
+    t._frame = 87
+    events = t.hand_back([10], followers)
+    assert [(e.kind, e.frame, e.targets) for e in events] == [(EventKind.REMOVED, 87, (1,))]
+    assert set(t._hlts) == {2, 3} and t._hlts[3].llts == set() and 10 not in t._llt_owner
+    # a member last seen mostly off the blob is no follower, whatever ghost_like says; one
+    # with an LLT of its own neither; a single HLT's LLT has no members to sort
+    t = _tracker_with(ghost_side, person_side, Ellipse(40.0, 50.0, 44, 40, np.pi / 2))
+    g = t._hlts[3]
+    g.is_group, g.members, g.llts = True, {1, 2}, {10}
+    t._llt_owner[10] = 3
+    t._hlts[1].last_mask = _rect_mask(2, 32, 30, 36)  # 12 of 30 columns in the blob
+    t._hlts[2].last_mask = _rect_mask(22, 32, 14, 36)
+    t._hlts[2].llts = {4}
+    followers, spare = t.ghost_members(10, blob, lambda m: True, W, H)
+    assert followers == ()
+    assert spare == ghost_side.to_mask(W, H).union(person_side.to_mask(W, H)).intersection(blob)
+    t._llt_owner[11] = 1
+    assert t.ghost_members(11, blob, lambda m: True, W, H) == ((), Mask.empty())
+    assert t.ghost_members(99, blob, lambda m: True, W, H) == ((), Mask.empty())
 
 
 def test_the_shape_gate_also_holds_the_typical_shape_of_a_target_lost_in_occlusion():

@@ -216,6 +216,38 @@ def test_the_ghost_count_needs_consecutive_frames():
     assert _fake_step(mon, det, speed=2.0) == ((), [])
 
 
+def test_hand_back_leaves_the_spared_pixels_of_a_ghost_blob_in_the_foreground():
+    # find, then hand_back with a spared region (the high level's person standing on the
+    # ghost): the absorbed mask is the blob without it, and the foreground grown around
+    # the blob by the absorption loses it too
+    from types import SimpleNamespace
+
+    mon = GhostMonitor(LowLevelConfig(ghost_frames=1))
+    det = _FakeDetector([0.2])
+    track = SimpleNamespace(track_id=7, confirmed=True, observation=0,
+                            blob=SimpleNamespace(mask=_square_mask()),
+                            state=np.zeros(9))
+    fg = np.zeros((H, W), bool)
+    fg[18:42, 28:42] = True  # the blob (30..39 x 20..39) and a 2 px rim
+    d = SimpleNamespace(ready=True, foreground=fg)
+    found = mon.find(det, None, d, SimpleNamespace(frame=5, tracks=[track]))
+    assert [t.track_id for t in found] == [7] and det.absorbed == []
+    dropped = []
+    spare = _square_mask(x0=35, w=5)  # the blob's right half
+    got = []
+    det.absorb = lambda mask, image, foreground=None: got.append((mask, foreground))
+    out = mon.hand_back(det, None, d, found, SimpleNamespace(drop=dropped.extend), {7: spare})
+    assert out == (7,) and dropped == [7] and mon.handed_back == [(5, 7)]
+    (mask, foreground), = got
+    assert mask == _square_mask(w=5)  # the left half only
+    assert not foreground[20:40, 35:40].any() and foreground[20:40, 30:35].all()
+    assert fg[20:40, 35:40].all()  # the detection's own map is left alone
+    # without a spare region the whole blob goes, as step does
+    got.clear()
+    mon.hand_back(det, None, d, found, SimpleNamespace(drop=dropped.extend))
+    assert got[0][0] == _square_mask() and got[0][1] is fg
+
+
 def test_mean_under_and_ring_contrast_of_masks_cut_by_the_image_border():
     from hmtt.lowlevel.ghosts import _mean_under
 
