@@ -156,13 +156,17 @@ def test_pf_crossing_identities_through_the_complete_occlusion():
 
 
 @pytest.mark.parametrize("scenario", ["groups", "pf-crossing"])
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
 def test_whole_scenes_keep_every_identity_and_find_the_group_events(scenario, seed):
     # issue 4's figures over several seeds: every ground-truth person keeps one identity
     # (no permanently or temporarily broken ID) and the grouped and splitting events are
-    # found within a few frames. Measured (`bench_tracker.py --quality`): groups grouped
-    # 5/5 at 1.6 / 4.0 / 4.8 frames, splitting 5/5 at 5.8 / 4.4 / 7.0; pf-crossing grouped
-    # 2/2 at 2 / 1 / 2, splitting 2/2 at 3 / 0 / 3; grouping 4/4, 3/3, 3/4 and 1/1.
+    # found within a few frames. Measured (`bench_tracker.py --quality`), seeds 0-5:
+    # groups grouped 5/5 at 1.6 / 4.0 / 4.8 / 5.4 / 4.4 / 5.0 frames, splitting 5/5 at
+    # 5.8 / 4.4 / 7.0 / 6.4 / 4.4 / 6.2; pf-crossing grouped 2/2 at 2 / 1 / 2 / 2 / 1 / 1,
+    # splitting 2/2 at 3 / 0 / 3 / 2 / 2 / 1; grouping 4/4, 3/3, 3/4, 3/3, 3/3, 3/3 and
+    # 1/1. pf-crossing seed 4 broke target 1's identity until the ghost hand-back spared
+    # the group members standing on the ghost (docs/tracking.md, "People standing on a
+    # ghost").
     # pf-crossing seed 1's split was 13 frames early until a hidden member of a group
     # tracker that missed one observation (frame 152, target 1's leg fragment joined the
     # blob) stayed in Algorithm 6's support map while splitting (_member_of)
@@ -178,8 +182,9 @@ def test_whole_scenes_keep_every_identity_and_find_the_group_events(scenario, se
     if scenario == "pf-crossing":
         # the hidden target's occlusion starts and ends near the ground truth: an occluded
         # HLT is updated in ABT (§5.5.7.2), so its occlusion ends when the collision does
-        # (measured: occluded 2 / 1 / 3 frames off, occlusion end 0 / 2 / 2; the end was
-        # 16 / 22 / 9 frames late while ABT never updated an occluded HLT)
+        # (measured: occluded 2 / 1 / 3 / 2 / 1 / 4 frames off, occlusion end 0 / 2 / 2 /
+        # 2 / 1 / 2; the end was 16 / 22 / 9 frames late on seeds 0-2 while ABT never
+        # updated an occluded HLT)
         for kind in ("occluded", "occlusion_end"):
             assert ev[kind]["matched"] == ev[kind]["annotated"] == 1, (kind, ev[kind])
             assert ev[kind]["mean_abs_offset"] <= 5, (kind, ev[kind])
