@@ -428,3 +428,106 @@ def test_keyframe_promotion_is_the_fewest_that_cvat_interpolates_back(tmp_path):
         assert [r.box for r in back.records] == [r.box for r in ann.records]
         assert all(b.keyframe for a, b in zip(ann.records, back.records) if a.keyframe)
         assert sum(r.keyframe for r in back.records) == _fewest_by_brute_force(ann), ann
+
+
+def _cvat_shown(doc: bytes) -> dict[int, tuple]:
+    """What CVAT shows per frame of the one box track of ``doc`` from its keyframe="1"
+    shapes only (its TrackManager.get_interpolated_shapes): corners linear between
+    consecutive keyframes, rotation the short way round, and the shapes after a visible
+    keyframe interpolated toward the next keyframe *even when that is an outside marker*;
+    after the last one, held to the task's end. Values: (xtl, ytl, xbr, ybr, rotation)."""
+    root = parse_xml(doc).getroot()
+    end = int(root.findtext("meta/task/stop_frame")) + 1
+    keys = [(int(b.get("frame")), b.get("outside") == "1",
+             np.array([float(b.get(k)) for k in ("xtl", "ytl", "xbr", "ybr")]),
+             float(b.get("rotation", 0))) for b in root.find("track") if b.get("keyframe") == "1"]
+    shown = {}
+
+    def between(a, b):
+        (f0, _, p0, r0), (f1, _, p1, r1) = a, b
+        turn = ((r1 - r0 + 180) % 360) - 180
+        for f in range(f0 + 1, f1):
+            off = (f - f0) / (f1 - f0)
+            shown[f] = (*(p0 + (p1 - p0) * off), (r0 + turn * off + 360) % 360)
+
+    for a, b in zip(keys, keys[1:] + [None]):
+        if not a[1]:
+            shown[a[0]] = (*a[2], a[3])
+            between(a, b if b is not None else (end, False, a[2], a[3]))
+    return shown
+
+
+def _assert_cvat_shows_every_record(ann):
+    doc = cvat.to_bytes(ann)
+    shown = _cvat_shown(doc)
+    for r in ann.records:
+        rb = cvat.rotated_box(r)
+        b, rot = rb if rb is not None else (r.box, 0.0)
+        got = np.array(shown[r.frame])
+        assert np.abs(got[:4] - b.xyxy).max() <= 0.011 + 1e-9, (r.frame, got, b.xyxy)
+        assert abs((got[4] - rot + 180) % 360 - 180) <= 0.011, (r.frame, got[4], rot)
+    return doc
+
+
+def test_cvat_interpolates_the_records_after_the_last_keyframe_toward_the_marker(tmp_path):
+    # CVAT interpolates a visible keyframe toward the next keyframe even when that is an
+    # outside marker; the marker carried the last record's box (x 0.01), so frame 1 was
+    # shown at 0.0033, not its -0.01 (0.013 px off): the marker now carries the keyframe's
+    recs = tuple(TargetRecord(f, 0, box=Box(x, 10, 10, 20), keyframe=f == 0,
+                              source=Source.MANUAL if f == 0 else Source.INTERPOLATED)
+                 for f, x in ((0, 0.0), (1, -0.01), (2, 0.01)))
+    ann = Annotation(SequenceInfo("r", 100, 100, 25.0, 0, 10), targets=(Target(0),),
+                     records=recs)
+    doc = _assert_cvat_shows_every_record(ann)
+    assert doc.count(b'keyframe="1"') == 2  # frame 0 and the marker at 3
+    back = cvat.from_tree(parse_xml(doc), "mem")
+    assert [r.box for r in back.records] == [r.box for r in recs]
+
+
+def _rotated(frame, degrees, keyframe):
+    b = Box(10, 10, 20, 10)
+    return TargetRecord(frame, 0, box=Polygon(tuple(map(tuple, cvat._rectangle(b, degrees))))
+                        .bounding_box(),
+                        contour=Polygon(tuple(map(tuple, cvat._rectangle(b, degrees)))),
+                        keyframe=keyframe, attributes=(("cvat.rotation", repr(degrees)),),
+                        source=Source.MANUAL if keyframe else Source.INTERPOLATED)
+
+
+@pytest.mark.parametrize("degrees, keyframes", [
+    ((350.0, 0.0, 10.0), 2),    # CVAT's own in-between of 350 and 10: it stays interpolated
+    ((10.0, 180.0, 350.0), 3),  # linear but CVAT turns the short way (0): a keyframe
+])
+def test_cvat_rotation_interpolates_the_short_way_round(degrees, keyframes):
+    # CVAT turns from one keyframe's rotation to the next by the smaller angle; the writer
+    # took rotation as a plain number, so it promoted CVAT's 0 between 350 and 10 (and
+    # warned of a lost interpolated flag) and wrote 180 between 10 and 350 as interpolated,
+    # which CVAT shows at 0
+    recs = tuple(_rotated(f, d, f != 1) for f, d in enumerate(degrees))
+    ann = Annotation(SequenceInfo("r", 100, 100, 25.0, 0, 3), targets=(Target(0),),
+                     records=recs)
+    doc = _assert_cvat_shows_every_record(ann)
+    assert doc.count(b'keyframe="1"') == keyframes
+    assert not any("interpolated flag" in x for x in cvat.losses(ann)) == (keyframes == 2)
+
+
+def test_keyframes_of_random_tracks_are_what_cvat_shows_every_record_from():
+    # CVAT's own interpolation (_cvat_shown) of only the written keyframes gives every
+    # record back: gaps (outside markers), occlusion, rotations and near-tolerance steps
+    rng = np.random.default_rng(43)
+    for _ in range(200):
+        n = int(rng.integers(2, 16))
+        frames = np.sort(rng.choice(20, size=n, replace=False))
+        x = np.cumsum(rng.choice([0, 1, 2, 4], size=n) + rng.choice([0, 0.011, -0.0105], n))
+        rot = np.cumsum(rng.choice([0, 5, 10, -10, 170], size=n)) % 360
+        rotate = rng.random() < 0.3
+        recs = []
+        for i, f in enumerate(frames):
+            key = bool(rng.random() < 0.3)
+            r = _rotated(int(f), float(rot[i]), key) if rotate else TargetRecord(
+                int(f), 0, box=Box(float(x[i]), 10, 10, 20), keyframe=key,
+                source=Source.MANUAL if key else Source.INTERPOLATED)
+            recs.append(r.replace(occluded=bool(rng.random() < 0.1)))
+        ann = Annotation(SequenceInfo("r", 100, 100, 25.0, 0, 20), targets=(Target(0),),
+                         records=tuple(recs))
+        _assert_cvat_shows_every_record(ann)
+

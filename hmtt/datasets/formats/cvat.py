@@ -367,6 +367,10 @@ def _keyframes(kind: str, rel: list[int], recs: tuple[TargetRecord, ...],
     outs_sorted = sorted(outs)
     run = [bisect.bisect_right(outs_sorted, f) for f in rel]  # markers before: run index
     geom = [_geometry(kind, r) for r in recs]
+    # rotation unwrapped along the track (350 then 10 is a turn of 20 degrees, as CVAT
+    # takes it), so that the lines _fewest_keyframes draws are CVAT's
+    turn = np.unwrap([g[-1] for g in geom], period=360.0)
+    geom = [np.append(g[:-1], a) for g, a in zip(geom, turn)]
     carried = [_carried(r) for r in recs]
     key = _fewest_keyframes(rel, geom, carried, key, run)
     while True:
@@ -390,13 +394,28 @@ def _keyframes(kind: str, rel: list[int], recs: tuple[TargetRecord, ...],
                 continue
             want = geom[j]
             if k is not None and run[k] == run[i]:
-                want = geom[j] + (geom[k] - geom[j]) * (rel[i] - rel[j]) / (rel[k] - rel[j])
-            if geom[i].shape != want.shape or \
-                    np.abs(geom[i] - want).max() > _INTERPOLATION_TOLERANCE:
+                offset = (rel[i] - rel[j]) / (rel[k] - rel[j])
+                want = geom[j] + (geom[k] - geom[j]) * offset
+                want[-1] = geom[j][-1] + _cvat_turn(geom[k][-1], geom[j][-1]) * offset
+            if geom[i].shape != want.shape:
+                new[i] = True
+                continue
+            err = np.abs(geom[i] - want)
+            err[-1] = abs((err[-1] + 180.0) % 360.0 - 180.0)  # angles: the way round
+            if err.max() > _INTERPOLATION_TOLERANCE:
                 new[i] = True
         if new == key:
             return key
         key = new
+
+
+def _cvat_turn(right: float, left: float) -> float:
+    """The rotation CVAT interpolates from ``left`` to ``right`` degrees (its
+    ``find_angle_diff``): the short way round, and 1 degree for exactly -180."""
+    d = ((right - left + 180.0) % 360.0) - 180.0
+    if abs(d) >= 180.0:
+        d = 360.0 - abs(d) * -1 if d > 0 else 1.0
+    return d
 
 
 def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tuple],
@@ -436,7 +455,8 @@ def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tupl
             slope = d / dt
             ok = (slope >= np.vstack([-inf, lo[:-1]])).all(axis=1) & \
                 (slope <= np.vstack([inf, hi[:-1]])).all(axis=1) & \
-                ~np.concatenate([[False], other[:-1]])
+                ~np.concatenate([[False], other[:-1]]) & \
+                (np.abs(d[:, -1]) < 180.0)  # farther round, CVAT turns the other way
             if stop == last or other[-1] or (lo[-1] > hi[-1]).any():
                 return np.flatnonzero(ok) + j + 1
             width *= 4
@@ -598,7 +618,9 @@ def to_bytes(ann: Annotation) -> bytes:
             if f in by_frame:
                 _shape(track, kind, number, by_frame[f], outside=False, keyframe=keys[f])
             else:
-                prev = [g for g in rel if g < f]
+                # the last keyframe's shape: CVAT interpolates the shapes after it toward
+                # this marker, so they are held, as _keyframes assumed
+                prev = [g for g in rel if g < f and keys[g]]
                 ref = by_frame[prev[-1]] if prev else by_frame[rel[0]]
                 _shape(track, kind, number, ref, outside=True, keyframe=True)
     try:
