@@ -510,9 +510,12 @@ def test_cvat_rotation_interpolates_the_short_way_round(degrees, keyframes):
     assert not any("interpolated flag" in x for x in cvat.losses(ann)) == (keyframes == 2)
 
 
-def test_keyframes_of_random_tracks_are_what_cvat_shows_every_record_from():
+@pytest.mark.parametrize("search_work", [64, 0])  # 0: the greedy fallback of long searches
+def test_keyframes_of_random_tracks_are_what_cvat_shows_every_record_from(monkeypatch,
+                                                                          search_work):
     # CVAT's own interpolation (_cvat_shown) of only the written keyframes gives every
     # record back: gaps (outside markers), occlusion, rotations and near-tolerance steps
+    monkeypatch.setattr(cvat, "_SEARCH_WORK", search_work)
     rng = np.random.default_rng(43)
     for _ in range(200):
         n = int(rng.integers(2, 16))
@@ -531,3 +534,22 @@ def test_keyframes_of_random_tracks_are_what_cvat_shows_every_record_from():
                          records=tuple(recs))
         _assert_cvat_shows_every_record(ann)
 
+
+def test_a_long_interpolated_line_with_a_kink_at_its_end_is_written_in_seconds():
+    # one keyframe, then 20000 records on a line whose last four jump by 3 px: the
+    # breadth-first search expanded every record of the line, each looking to its end
+    # (128 s); past its budget it now goes greedily, here to the same 4 keyframes
+    import time
+
+    n = 20000
+    recs = tuple(TargetRecord(f, 0, box=Box(0.5 * f + (3.0 if f > n - 5 else 0.0), 10, 10, 20),
+                              keyframe=f == 0,
+                              source=Source.MANUAL if f == 0 else Source.INTERPOLATED)
+                 for f in range(n))
+    ann = Annotation(SequenceInfo("r", 100, 100, 25.0, 0, n), targets=(Target(0),),
+                     records=recs)
+    start = time.perf_counter()
+    doc = cvat.to_bytes(ann)
+    assert time.perf_counter() - start < 10
+    assert doc.count(b'keyframe="1"') == 4
+    _assert_cvat_shows_every_record(ann)

@@ -349,6 +349,7 @@ def _carried(r: TargetRecord) -> tuple:
 
 
 _INTERPOLATION_TOLERANCE = 0.011  # px: CVAT exports coordinates with two decimals
+_SEARCH_WORK = 64  # records ends() may look at per record of a stretch before path() goes greedy
 
 
 def _keyframes(kind: str, rel: list[int], recs: tuple[TargetRecord, ...],
@@ -432,6 +433,7 @@ def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tupl
     costs the two records around it instead of the whole stretch. Deterministic: the same
     track always gets the same keyframes."""
     tol = _INTERPOLATION_TOLERANCE
+    work = [0]  # records looked at by ends(), which bounds path()'s search
     g = np.asarray(geom, float)
     t = np.asarray(rel, float)
     ids: dict[tuple, int] = {}
@@ -447,6 +449,7 @@ def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tupl
         width = 32
         while True:
             stop = min(last, j + width)
+            work[0] += stop - j
             d = g[j + 1:stop + 1] - g[j]
             dt = (t[j + 1:stop + 1] - t[j])[:, None]
             lo = np.maximum.accumulate((d - tol) / dt, axis=0)
@@ -478,23 +481,42 @@ def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tupl
         """Fewest keyframes from ``a`` to ``last``: a keyframe (``hold`` None), or the
         run's last record, held from the last keyframe (``hold[k - a]``: ``k`` can be
         that keyframe). Breadth first, so the first end found is reached by the fewest;
-        farthest records first, which usually finds it after a few."""
+        farthest records first, which usually finds it after a few.
+
+        Each record of a level looks as far as its line goes, so a long level costs the
+        square of the stretch (a 10000-record line with a kink at its end: 40 s): past
+        _SEARCH_WORK records looked at per record of the stretch, the rest of it goes
+        greedily instead (each keyframe the farthest the line from the previous one
+        reaches), not the fewest but close, and the check in :func:`_keyframes` still
+        makes every record come back."""
+        budget = work[0] + _SEARCH_WORK * (last - a + 1)
         parent: dict[int, int] = {}
+        seen = np.zeros(last - a + 1, bool)
         level, found = [a], None
-        while found is None:
+        while found is None and work[0] <= budget:
             reached = []
             for j in sorted(level, reverse=True):
-                for k in ends(j, last)[::-1].tolist():
-                    if k in parent:
-                        continue
+                ks = ends(j, last)[::-1]
+                for k in ks[~seen[ks - a]].tolist():
+                    seen[k - a] = True
                     parent[k] = j
                     reached.append(k)
                     if (k == last) if hold is None else hold[k - a]:
                         found = k
                         break
-                if found is not None:
+                if found is not None or work[0] > budget:
                     break
             level = reached
+        if found is None:  # too long a search: greedily from a
+            j = a
+            while True:
+                ks = ends(j, last)
+                done = ks[hold[ks - a]] if hold is not None else ks[ks == last]
+                k = int(done[0]) if done.size else int(ks[-1])
+                out[k] = True
+                if done.size:
+                    return
+                j = k
         k = found
         while k != a:
             out[k] = True
@@ -613,6 +635,7 @@ def to_bytes(ann: Annotation) -> bytes:
             track.set("group_id", ta[C + "group_id"])
         kind, rel, outs, keys = _track_plan(ann, t, size)
         by_frame = dict(zip(rel, recs))
+        key_frames = [g for g in rel if keys[g]]  # ascending, as rel
         for f in sorted(set(rel) | set(outs)):
             number = start + step * f  # CVAT's frame numbers (task frame f)
             if f in by_frame:
@@ -620,8 +643,8 @@ def to_bytes(ann: Annotation) -> bytes:
             else:
                 # the last keyframe's shape: CVAT interpolates the shapes after it toward
                 # this marker, so they are held, as _keyframes assumed
-                prev = [g for g in rel if g < f and keys[g]]
-                ref = by_frame[prev[-1]] if prev else by_frame[rel[0]]
+                i = bisect.bisect_left(key_frames, f)
+                ref = by_frame[key_frames[i - 1]] if i else by_frame[rel[0]]
                 _shape(track, kind, number, ref, outside=True, keyframe=True)
     try:
         return etree.tostring(root, xml_declaration=True, encoding="utf-8", pretty_print=True)
