@@ -257,13 +257,55 @@ def _pending(wanted: Annotation, saved: Annotation) -> tuple[Target, ...]:
     return tuple(t for t in wanted.targets if t.key not in held)
 
 
-def _pending_from(entry: dict[str, Any], where: str) -> tuple[Target, ...]:
+def _check_pending_target(d: Any) -> None:
+    """ValueError unless ``d`` is a target as :func:`target_to_json` writes it (a journal
+    edited by hand must not become targets by coercion: ``1.7`` as 1, ``"7"`` as 7)."""
+    def whole(x: Any) -> bool:
+        return isinstance(x, int) and not isinstance(x, bool) and x >= 0
+
+    if not isinstance(d, dict) or not set(d) <= {"id", "kind", "label", "members", "attrs"}:
+        raise ValueError("not a target")
+    if not whole(d.get("id")):
+        raise ValueError(f"id must be a whole number >= 0. Got {d.get('id')!r}")
+    if d.get("kind", "single") not in ("single", "group") or \
+            not isinstance(d.get("label", ""), str):
+        raise ValueError("bad kind or label")
+    members, attributes = d.get("members", []), d.get("attrs", [])
+    if not (isinstance(members, list) and all(whole(m) for m in members)):
+        raise ValueError("members must be whole numbers >= 0")
+    if not (isinstance(attributes, list) and all(
+            isinstance(a, list) and len(a) == 2 and all(isinstance(x, str) for x in a)
+            for a in attributes)):
+        raise ValueError("attrs must be [name, value] text pairs")
+
+
+def _pending_from(entry: dict[str, Any], where: str,
+                  ann: Annotation | None = None) -> tuple[Target, ...]:
+    """The targets an entry keeps (``"pending"``), checked as :func:`target_to_json`
+    writes them; with ``ann``, also that a group's members are its targets or pending."""
+    def bad(why: str) -> AnnotationError:
+        return AnnotationError(f"{where}, entry {entry.get('n')}: bad 'pending' targets "
+                               f"({why}); move the journal away to keep editing (the "
+                               "annotation file itself is intact).")
+
+    raw = entry.get("pending", [])
     try:
-        return tuple(target_from_json(d) for d in entry.get("pending", ()))
-    except (KeyError, TypeError, ValueError):
-        raise AnnotationError(f"{where}, entry {entry.get('n')}: bad 'pending' targets; move "
-                              "the journal away to keep editing (the annotation file itself "
-                              "is intact).") from None
+        if not isinstance(raw, list):
+            raise ValueError("not a list")
+        for d in raw:
+            _check_pending_target(d)
+        targets = tuple(target_from_json(d) for d in raw)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise bad(str(exc)) from None
+    keys = [t.key for t in targets]
+    if len(set(keys)) != len(keys):
+        raise bad("a target listed twice")
+    if ann is not None:
+        singles = {t.target_id for t in ann.targets + targets if t.kind.value == "single"}
+        for t in targets:
+            if not set(t.members) <= singles:
+                raise bad(f"{t.kind.who(t.target_id)} has members that are no targets")
+    return targets
 
 
 def _markers_from_records(ann: Annotation) -> Annotation:
@@ -504,7 +546,8 @@ class AnnotationStore:
                         t.kind.who(t.target_id) for t in lost) + "): add them again")
         else:  # the file is the one the last entry wrote: its targets without records too
             have = {t.key for t in self._ann.targets}
-            pending = tuple(t for t in _pending_from(entries[-1], str(self.journal.path))
+            pending = tuple(t for t in _pending_from(entries[-1], str(self.journal.path),
+                                                     self._ann)
                             if t.key not in have)
             if pending:
                 self._ann = self._ann.replace(targets=self._ann.targets + pending)

@@ -99,3 +99,43 @@ def test_a_new_targets_first_region_warns_of_no_loss(tmp_path, capsys, fmt):
     script.write_text("add-target\nset-region 0 3 box 10 10 20 40\n")
     assert main(["apply", str(gt), str(script), "-q"]) == 0
     assert "could not keep" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("pending", [
+    [{"id": 1.7}], [{"id": "7"}], [{"id": True}], [{"id": -3}],  # ids: whole, >= 0
+    [{"id": 0}, {"id": 0}],                   # one target twice
+    [{"id": 0, "label": {"a": 1}}],           # a label is text
+    [{"id": 0, "attrs": [[1, 2]]}],           # attributes are text pairs
+    [{"id": 0, "attrs": [["a", "b", "c"]]}],
+    [{"id": 0, "kind": "group", "members": [42]}],  # a member that is no target
+    [{"id": 0, "extra": 1}],                  # a key target_to_json never writes
+    "abc", None, {"id": 0}, [[0]], [{}],
+])
+def test_a_hand_edited_pending_list_is_refused_naming_the_journal(tmp_path, capsys, pending):
+    # the journal keeps what target_to_json wrote; anything else was edited by hand and
+    # must not become targets silently (1.7 read as target 1, "7" as 7, true as 1, -3 as
+    # a negative id add-target refuses, a dict label as its repr; a duplicate failed with
+    # "a target id is declared twice", naming neither the journal nor the entry)
+    gt = _init(tmp_path, "pets", capsys)
+    assert main(["add-target", str(gt), "-q"]) == 0
+    jp = journal_path(gt)
+    lines = jp.read_text().splitlines()
+    last = json.loads(lines[-1])
+    last["pending"] = pending
+    jp.write_text("\n".join(lines[:-1] + [json.dumps(last)]) + "\n")
+    assert main(["set-region", str(gt), "0", "3", "box", "1", "2", "3", "4"]) == 1
+    err = capsys.readouterr().err
+    assert str(jp) in err and "entry 2" in err and "pending" in err, err
+
+
+def test_pending_targets_as_the_tool_writes_them_are_read_back(tmp_path, capsys):
+    gt = _init(tmp_path, "pets", capsys)
+    script = tmp_path / "s.txt"
+    script.write_text("add-target --label a\nadd-target 3\nset-attr k v --target 3\n"
+                      "add-target 1 --kind group --members 0,3\n")
+    assert main(["apply", str(gt), str(script), "-q"]) == 0
+    with AnnotationStore(gt) as store:
+        assert [(t.kind.value, t.target_id, t.label, t.members, t.attributes)
+                for t in store.annotation.targets] == [
+            ("single", 0, "a", (), ()), ("single", 3, "", (), (("k", "v"),)),
+            ("group", 1, "", (0, 3), ())]
