@@ -367,7 +367,8 @@ def _without_additions(saved: Annotation, wanted: Annotation) -> Annotation:
     """``saved`` without what its format added to ``wanted``: attributes (of the
     annotation, a target, a record) that ``wanted`` does not have, and the label of a
     target that had none (a first record's defaults: MOT's class column, CAVIAR's
-    context and role, CVAT's label). Adding is not losing."""
+    context and role, CVAT's label), and the names a CVAT task's label list
+    (``cvat.labels``) gained. Adding is not losing."""
     def keep(a, b):  # b's attributes, less those a does not name
         names = {k for k, _ in a}
         return tuple((k, v) for k, v in b if k in names)
@@ -386,8 +387,14 @@ def _without_additions(saved: Annotation, wanted: Annotation) -> Annotation:
         w = records.get((r.frame, r.kind, r.target_id))
         out_records.append(r if w is None else r.replace(
             attributes=keep(w.attributes, r.attributes)))
+    attributes = keep(wanted.attributes, saved.attributes)
+    had = dict(wanted.attributes).get("cvat.labels")
+    if had is not None and set(had.split("\n")) <= set(
+            dict(attributes).get("cvat.labels", "").split("\n")):
+        # CVAT's task label list: the writer adds the names of new labels, removes none
+        attributes = tuple((k, had if k == "cvat.labels" else v) for k, v in attributes)
     return saved.replace(targets=tuple(out_targets), records=tuple(out_records),
-                         attributes=keep(wanted.attributes, saved.attributes))
+                         attributes=attributes)
 
 
 def unsaved_summary(wanted: Annotation, saved: Annotation) -> str | None:

@@ -139,3 +139,19 @@ def test_pending_targets_as_the_tool_writes_them_are_read_back(tmp_path, capsys)
                 for t in store.annotation.targets] == [
             ("single", 0, "a", (), ()), ("single", 3, "", (), (("k", "v"),)),
             ("group", 1, "", (0, 3), ())]
+
+
+def test_a_new_label_in_a_cvat_file_is_not_warned_as_unsaved(tmp_path, capsys):
+    # the writer adds a new label to the task's label list (cvat.labels): more names than
+    # the edit had is no loss, yet add-target --label and relabel warned "could not keep
+    # all of this edit (attrs changed ...)" once the file had a label list
+    gt = _init(tmp_path, "cvat", capsys)
+    script = tmp_path / "s.txt"
+    script.write_text("add-target --label bob\nset-region 0 3 box 10 10 20 40\n")
+    assert main(["apply", str(gt), str(script), "-q"]) == 0
+    for argv in (["add-target", str(gt), "--label", "carol"], ["relabel", str(gt), "0", "dan"],
+                 ["set-region", str(gt), "1", "4", "box", "1", "2", "3", "4"]):
+        assert main(argv) == 0
+        assert "could not keep" not in capsys.readouterr().err, argv
+    assert dict(load_annotation(gt, "cvat").attributes)["cvat.labels"].split("\n") == [
+        "bob", "carol", "dan"]
