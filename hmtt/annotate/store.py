@@ -540,17 +540,20 @@ class AnnotationStore:
                                              "command": f"open {self.path.name}", "t": _now(),
                                              "after": self._digest}))
         elif entries[-1].get("after") != self._digest:
+            try:  # dropped: the file is no longer the one they were kept for
+                lost = [t.kind.who(t.target_id)
+                        for t in _pending_from(entries[-1], str(self.journal.path))]
+            except AnnotationError:  # unreadable (edited by hand), dropped all the same
+                lost = ["those its journal lists, unreadably"]
             self.journal.append(self._stamp({"v": JOURNAL_VERSION, "n": entries[-1]["n"] + 1,
                                              "op": "external",
                                              "command": "changed outside hmtt-annotate",
                                              "t": _now(), "before": entries[-1].get("after"),
                                              "after": self._digest}))
             self.recovered.append("the file changed outside the tool: undo stops here")
-            lost = _pending_from(entries[-1], str(self.journal.path))
             if lost:
-                self.recovered.append(
-                    "dropped the target(s) still waiting for a region (" + ", ".join(
-                        t.kind.who(t.target_id) for t in lost) + "): add them again")
+                self.recovered.append("dropped the target(s) still waiting for a region ("
+                                      + ", ".join(lost) + "): add them again")
         else:  # the file is the one the last entry wrote: its targets without records too
             have = {t.key for t in self._ann.targets}
             pending = tuple(t for t in _pending_from(entries[-1], str(self.journal.path),

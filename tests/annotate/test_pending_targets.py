@@ -155,3 +155,20 @@ def test_a_new_label_in_a_cvat_file_is_not_warned_as_unsaved(tmp_path, capsys):
         assert "could not keep" not in capsys.readouterr().err, argv
     assert dict(load_annotation(gt, "cvat").attributes)["cvat.labels"].split("\n") == [
         "bob", "carol", "dan"]
+
+
+def test_a_bad_pending_list_and_an_outside_change_drop_it_with_a_note(tmp_path, capsys):
+    # the file changed outside, so the pending targets are dropped anyway; the first open
+    # failed on the unreadable list *after* appending its "external" barrier, and the next
+    # open then succeeded without a word about the dropped targets
+    gt = _init(tmp_path, "pets", capsys)
+    assert main(["add-target", str(gt), "-q"]) == 0
+    jp = journal_path(gt)
+    lines = jp.read_text().splitlines()
+    last = json.loads(lines[-1])
+    last["pending"] = [{"id": "0"}]
+    jp.write_text("\n".join(lines[:-1] + [json.dumps(last)]) + "\n")
+    gt.write_bytes(gt.read_bytes().replace(b'fname="', b'fname="x'))
+    with AnnotationStore(gt) as store:
+        assert store.annotation.target_ids() == []
+        assert any("waiting for a region" in note for note in store.recovered)
