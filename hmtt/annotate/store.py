@@ -235,19 +235,26 @@ def _save(ann: Annotation, path: Path, fmt: str) -> list[str]:
 
 def _detect(path: Path, entries: list[dict[str, Any]], digest: str) -> str:
     """The format of the file at ``path``: the one the journal recorded when it wrote these
-    very bytes (``after`` is their digest), else the one its content tells."""
+    very bytes (``after`` is their digest), else the one its content tells. Both told and
+    different (a journal edited by hand) is an error: reading the file as the journal
+    says would rewrite it in that format."""
     from hmtt.datasets.formats import detect_format, format_names
     from hmtt.errors import FormatError
 
-    for e in reversed(entries):
-        if e.get("after") == digest and e.get("format") in format_names():
-            return e["format"]
+    recorded = next((e["format"] for e in reversed(entries)
+                     if e.get("after") == digest and e.get("format") in format_names()), None)
     try:
-        return detect_format(path)
+        told = detect_format(path)
     except FormatError:
+        told = None
+    names = ", ".join(format_names())
+    if recorded is None and told is None:
         raise AnnotationError(f"{path}: cannot tell its format from the content, and its journal "
-                              "does not record one; give it with --format (one of "
-                              f"{', '.join(format_names())}).") from None
+                              f"does not record one; give it with --format (one of {names}).")
+    if recorded is not None and told is not None and recorded != told:
+        raise AnnotationError(f"{path}: its journal records a {recorded} file, its content is "
+                              f"{told}; give the format with --format (one of {names}).")
+    return recorded or told
 
 
 def _pending(wanted: Annotation, saved: Annotation) -> tuple[Target, ...]:

@@ -172,3 +172,27 @@ def test_a_bad_pending_list_and_an_outside_change_drop_it_with_a_note(tmp_path, 
     with AnnotationStore(gt) as store:
         assert store.annotation.target_ids() == []
         assert any("waiting for a region" in note for note in store.recovered)
+
+
+def test_a_journal_format_the_content_contradicts_is_an_error_not_a_conversion(tmp_path, capsys):
+    # a journal edited by hand to say "caviar" of a PETS file (both <dataset> XML): the
+    # file was read as CAVIAR and the next edit rewrote it as a CAVIAR file
+    gt = _init(tmp_path, "pets", capsys)
+    assert main(["set-region", str(gt), "0", "3", "box", "1", "2", "3", "4", "-q"]) == 1
+    assert main(["add-target", str(gt), "-q"]) == 0
+    assert main(["set-region", str(gt), "0", "3", "box", "1", "2", "3", "4", "-q"]) == 0
+    jp = journal_path(gt)
+    entries = [json.loads(line) for line in jp.read_text().splitlines()]
+    for e in entries:
+        e["format"] = "caviar"
+    jp.write_text("".join(json.dumps(e) + "\n" for e in entries))
+    before = gt.read_bytes()
+    capsys.readouterr()
+    assert main(["set-region", str(gt), "0", "4", "box", "1", "2", "3", "4"]) == 1
+    err = capsys.readouterr().err
+    assert "caviar" in err and "pets" in err and "--format" in err, err
+    assert gt.read_bytes() == before
+    # --format settles it
+    assert main(["set-region", str(gt), "0", "4", "box", "1", "2", "3", "4", "--format",
+                 "pets", "-q"]) == 0
+    assert load_annotation(gt, "pets").target_ids() == [0]
