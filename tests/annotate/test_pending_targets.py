@@ -64,13 +64,25 @@ def test_a_pending_target_is_undone_redone_and_takes_its_id(tmp_path, capsys, fm
         assert store.annotation.target_ids() == [1]
 
 
-def test_a_pending_target_is_dropped_when_the_file_changes_outside(tmp_path, capsys):
+def _recovered_after_an_outside_change(tmp_path, capsys, pending=None):
+    """A PETS file with one pending target (its journal's list replaced by ``pending``
+    when given), then changed by another program: the ids and notes of the next open."""
     gt = _init(tmp_path, "pets", capsys)
     assert main(["add-target", str(gt), "-q"]) == 0
+    if pending is not None:
+        jp = journal_path(gt)
+        lines = jp.read_text().splitlines()
+        last = json.loads(lines[-1])
+        last["pending"] = pending
+        jp.write_text("\n".join(lines[:-1] + [json.dumps(last)]) + "\n")
     gt.write_bytes(gt.read_bytes().replace(b'fname="', b'fname="x'))
     with AnnotationStore(gt) as store:
-        assert store.annotation.target_ids() == []
-        assert any("target 0" in note for note in store.recovered)
+        return store.annotation.target_ids(), store.recovered
+
+
+def test_a_pending_target_is_dropped_when_the_file_changes_outside(tmp_path, capsys):
+    ids, notes = _recovered_after_an_outside_change(tmp_path, capsys)
+    assert ids == [] and any("target 0" in note for note in notes)
 
 
 def test_an_empty_mot_file_made_by_init_reopens_without_format(tmp_path, capsys):
@@ -161,17 +173,8 @@ def test_a_bad_pending_list_and_an_outside_change_drop_it_with_a_note(tmp_path, 
     # the file changed outside, so the pending targets are dropped anyway; the first open
     # failed on the unreadable list *after* appending its "external" barrier, and the next
     # open then succeeded without a word about the dropped targets
-    gt = _init(tmp_path, "pets", capsys)
-    assert main(["add-target", str(gt), "-q"]) == 0
-    jp = journal_path(gt)
-    lines = jp.read_text().splitlines()
-    last = json.loads(lines[-1])
-    last["pending"] = [{"id": "0"}]
-    jp.write_text("\n".join(lines[:-1] + [json.dumps(last)]) + "\n")
-    gt.write_bytes(gt.read_bytes().replace(b'fname="', b'fname="x'))
-    with AnnotationStore(gt) as store:
-        assert store.annotation.target_ids() == []
-        assert any("waiting for a region" in note for note in store.recovered)
+    ids, notes = _recovered_after_an_outside_change(tmp_path, capsys, pending=[{"id": "0"}])
+    assert ids == [] and any("waiting for a region" in note for note in notes)
 
 
 def test_a_journal_format_the_content_contradicts_is_an_error_not_a_conversion(tmp_path, capsys):
