@@ -34,8 +34,8 @@ from hmtt.annotations import Annotation, Kind, Source, TargetRecord
 from hmtt.errors import AnnotationError
 from hmtt.geometry import Box, Ellipse, Polygon
 
-__all__ = ["EASINGS", "InterpolationConfig", "interpolate", "interpolate_records",
-           "lerp_angle"]
+__all__ = ["EASINGS", "InterpolationConfig", "SkippedGap", "interpolate", "interpolate_records",
+           "lerp_angle", "skipped_gaps"]
 
 EASINGS = {
     "linear": lambda t: t,
@@ -111,6 +111,53 @@ def interpolate_records(k0: TargetRecord, k1: TargetRecord, frame: int,
     return _caviar_appearance(rec)
 
 
+@dataclass(frozen=True, slots=True)
+class SkippedGap:
+    """A gap between two keyframes that :func:`interpolate` leaves empty, and why."""
+
+    kind: Kind
+    target_id: int
+    first: int  # first frame of the gap
+    last: int  # last frame of the gap
+    absent: tuple[int, ...]  # its frames marked absent (outside marks, CVAT markers)
+    too_long: bool  # longer than ``max_gap``
+
+
+def _gaps(ann: Annotation, target_id: int | None, frames: FrameRange | None, kind: Kind,
+          cfg: InterpolationConfig):
+    """Every gap between consecutive keyframes (both in ``frames``) of the selected targets:
+    ``(kind, target_id, track, k0, k1, skipped)``, ``skipped`` the :class:`SkippedGap`
+    when the gap is left empty, else None."""
+    if target_id is not None:
+        keys = [(Kind(kind), int(target_id))]
+        _target(ann, int(target_id), Kind(kind))  # raises for an unknown id
+    else:
+        keys = [t.key for t in ann.targets]
+    for k, tid in keys:
+        track = ann.track(tid, k)
+        kfs = [r for r in track if r.keyframe
+               and (frames is None or frames[0] <= r.frame <= frames[1])]
+        marked = absent_frames(ann, tid, k)
+        for k0, k1 in zip(kfs, kfs[1:]):
+            gap = k1.frame - k0.frame - 1
+            if gap <= 0:
+                continue
+            too_long = cfg.max_gap is not None and gap > cfg.max_gap
+            absent = tuple(f for f in range(k0.frame + 1, k1.frame) if f in marked)
+            skipped = (SkippedGap(k, tid, k0.frame + 1, k1.frame - 1, absent, too_long)
+                       if too_long or absent else None)
+            yield k, tid, track, k0, k1, skipped
+
+
+def skipped_gaps(ann: Annotation, *, target_id: int | None = None,
+                 frames: FrameRange | None = None, kind: Kind = Kind.SINGLE,
+                 config: InterpolationConfig | None = None) -> list[SkippedGap]:
+    """The gaps :func:`interpolate` (same arguments) leaves empty: a frame in them is
+    marked absent, or they are longer than ``max_gap``."""
+    cfg = config or InterpolationConfig()
+    return [g[5] for g in _gaps(ann, target_id, frames, kind, cfg) if g[5] is not None]
+
+
 def interpolate(ann: Annotation, *, target_id: int | None = None,
                 frames: FrameRange | None = None, kind: Kind = Kind.SINGLE,
                 config: InterpolationConfig | None = None) -> Annotation:
@@ -128,40 +175,28 @@ def interpolate(ann: Annotation, *, target_id: int | None = None,
 
     Returns
     -------
-    Annotation with the generated records (keyframes untouched).
+    Annotation with the generated records (keyframes untouched). :func:`skipped_gaps`
+    lists the gaps left empty.
     """
     cfg = config or InterpolationConfig()
-    if target_id is not None:
-        keys = [(Kind(kind), int(target_id))]
-        _target(ann, int(target_id), Kind(kind))  # raises for an unknown id
-    else:
-        keys = [t.key for t in ann.targets]
     replaced: dict[tuple, TargetRecord] = {}
-    for k, tid in keys:
-        track = ann.track(tid, k)
-        kfs = [r for r in track if r.keyframe
-               and (frames is None or frames[0] <= r.frame <= frames[1])]
-        marked = absent_frames(ann, tid, k)
-        for k0, k1 in zip(kfs, kfs[1:]):
-            gap = k1.frame - k0.frame - 1
-            if gap <= 0 or (cfg.max_gap is not None and gap > cfg.max_gap):
-                continue
-            if any(f in marked for f in range(k0.frame + 1, k1.frame)):
-                continue
-            existing = {r.frame: r for r in track if k0.frame < r.frame < k1.frame}
-            for f in range(k0.frame + 1, k1.frame):
-                new = interpolate_records(k0, k1, f, cfg.easing)
-                old = existing.get(f)
-                if old is not None:  # the geometry is regenerated, the frame's flags kept
-                    made = {p[0] for p in new.parts}
-                    new = new.replace(visible=old.visible, occluded=old.occluded,
-                                      occluded_regions=old.occluded_regions,
-                                      attributes=old.attributes,
-                                      parts=new.parts + tuple(p for p in old.parts
-                                                              if p[0] not in made))
-                    if k0.ellipse is not None or k1.ellipse is not None:
-                        new = _caviar_orientation(new, new.ellipse)
-                replaced[(f, k, tid)] = new
+    for k, tid, track, k0, k1, skipped in _gaps(ann, target_id, frames, kind, cfg):
+        if skipped is not None:
+            continue
+        existing = {r.frame: r for r in track if k0.frame < r.frame < k1.frame}
+        for f in range(k0.frame + 1, k1.frame):
+            new = interpolate_records(k0, k1, f, cfg.easing)
+            old = existing.get(f)
+            if old is not None:  # the geometry is regenerated, the frame's flags kept
+                made = {p[0] for p in new.parts}
+                new = new.replace(visible=old.visible, occluded=old.occluded,
+                                  occluded_regions=old.occluded_regions,
+                                  attributes=old.attributes,
+                                  parts=new.parts + tuple(p for p in old.parts
+                                                          if p[0] not in made))
+                if k0.ellipse is not None or k1.ellipse is not None:
+                    new = _caviar_orientation(new, new.ellipse)
+            replaced[(f, k, tid)] = new
     if not replaced:
         return ann
     keep = [r for r in ann.records if (r.frame, r.kind, r.target_id) not in replaced]

@@ -509,13 +509,24 @@ def _require_selector(v: dict) -> dict:
 
 
 def _run_interpolate(ann: Annotation, v: dict, ctx: EditContext) -> Annotation:
-    from hmtt.annotate.interpolate import InterpolationConfig, interpolate
+    from hmtt.annotate.interpolate import InterpolationConfig, interpolate, skipped_gaps
 
     cfg = InterpolationConfig(easing=v["easing"], max_gap=v["max_gap"])
-    out = interpolate(ann, target_id=v["id"], frames=v["frames"], kind=v["kind"], config=cfg)
+    sel = dict(target_id=v["id"], frames=v["frames"], kind=v["kind"], config=cfg)
+    out = interpolate(ann, **sel)
     before = {(r.frame, r.kind, r.target_id): r for r in ann.records}
     made = sum(1 for r in out.records if before.get((r.frame, r.kind, r.target_id)) != r)
     ctx.notes.append(f"interpolate: {made} record(s) generated")
+    for g in skipped_gaps(ann, **sel):
+        why = []
+        if g.absent:
+            why.append(f"{len(g.absent)} of its frames (from {g.absent[0]}) are marked absent"
+                       f" (clear with: outside {g.target_id} {g.first}-{g.last} --clear"
+                       + (" --kind group" if g.kind == Kind.GROUP else "") + ")")
+        if g.too_long:
+            why.append(f"it is longer than --max-gap {cfg.max_gap}")
+        ctx.notes.append(f"interpolate: {edits._name(g.kind, g.target_id)} frames {g.first}-{g.last} "
+                         f"left empty: {' and '.join(why)}")
     return out
 
 

@@ -8,8 +8,8 @@ import math
 import pytest
 
 from hmtt.annotate import edits
-from hmtt.annotate.interpolate import (InterpolationConfig, interpolate, interpolate_records,
-                                       lerp_angle)
+from hmtt.annotate.interpolate import (InterpolationConfig, SkippedGap, interpolate,
+                                       interpolate_records, lerp_angle, skipped_gaps)
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, TargetRecord
 from hmtt.errors import AnnotationError
 from hmtt.geometry import Box, Ellipse, Polygon
@@ -74,6 +74,22 @@ def test_interpolate_fills_gaps_keeps_keyframes_and_respects_marks():
         InterpolationConfig(easing="bouncy")
     with pytest.raises(AnnotationError, match="no target 9 in the annotation"):
         interpolate(ann, target_id=9)
+
+
+def test_the_gaps_left_empty_are_listed_with_their_reason():
+    recs = [TargetRecord(0, 1, box=Box(0, 0, 10, 10)), TargetRecord(4, 1, box=Box(40, 0, 10, 10)),
+            TargetRecord(10, 1, box=Box(100, 0, 10, 10)),
+            TargetRecord(0, 2, box=Box(0, 50, 10, 10)), TargetRecord(3, 2, box=Box(30, 50, 10, 10))]
+    ann = edits.mark_outside(Annotation(SEQ, records=tuple(recs)), 1, (6, 7))
+    assert skipped_gaps(ann) == [SkippedGap(Kind.SINGLE, 1, 5, 9, (6, 7), False)]
+    cfg = InterpolationConfig(max_gap=2)
+    assert skipped_gaps(ann, config=cfg) == [SkippedGap(Kind.SINGLE, 1, 1, 3, (), True),
+                                             SkippedGap(Kind.SINGLE, 1, 5, 9, (6, 7), True)]
+    assert skipped_gaps(ann, target_id=2, config=cfg) == []
+    # exactly the gaps interpolate leaves empty
+    out = interpolate(ann, config=cfg)
+    assert sorted(r.frame for r in out.track(1)) == [0, 4, 10]
+    assert sorted(r.frame for r in out.track(2)) == [0, 1, 2, 3]
 
 
 def test_mask_only_keyframes_are_refused():

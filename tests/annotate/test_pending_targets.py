@@ -199,3 +199,23 @@ def test_a_journal_format_the_content_contradicts_is_an_error_not_a_conversion(t
     assert main(["set-region", str(gt), "0", "4", "box", "1", "2", "3", "4", "--format",
                  "pets", "-q"]) == 0
     assert load_annotation(gt, "pets").target_ids() == [0]
+
+
+def test_interpolate_says_why_a_cvat_gap_after_a_track_end_stays_empty(tmp_path, capsys):
+    # a CVAT track ends with an outside marker after its last record (frame 2 -> marker at
+    # 3), so a record set later at frame 5 leaves frames 3-4 marked absent: interpolate
+    # generated nothing and said only "0 record(s) generated"
+    gt = _init(tmp_path, "cvat", capsys)
+    for args in (["add-target"], ["set-region", "0", "2", "box", "10", "10", "20", "40"],
+                 ["set-region", "0", "5", "box", "40", "10", "20", "40"]):
+        assert main([args[0], str(gt), *args[1:], "-q"]) == 0
+    capsys.readouterr()
+    assert main(["interpolate", str(gt), "0", "--json"]) == 0
+    notes = json.loads(capsys.readouterr().out)["notes"]
+    assert notes == ["interpolate: 0 record(s) generated",
+                     "interpolate: target 0 frames 3-4 left empty: 2 of its frames (from 3) "
+                     "are marked absent (clear with: outside 0 3-4 --clear)"]
+    assert main(["outside", str(gt), "0", "3-4", "--clear", "-q"]) == 0
+    assert main(["interpolate", str(gt), "0", "-q"]) == 0
+    got = load_annotation(gt, "cvat")
+    assert [(r.frame, r.box.x) for r in got.records] == [(2, 10), (3, 20), (4, 30), (5, 40)]
