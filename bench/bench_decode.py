@@ -2,11 +2,13 @@
 
 Usage::
 
-    python bench/bench_decode.py [--data ../shared/data] [--repeat 3]
+    python bench/bench_decode.py [--shared-data DIR] [--repeat 3]
 
 Measures, for the CAVIAR EnterExitCrossingPaths1front JPEG folder and its MPEG video,
 the time to open, streaming decode fps (iteration), random-access fps (a seeded random
-permutation of indices, cold cache), and for the folder the strict verification pass.
+permutation of indices, cold cache), and for the folder the strict verification pass. Both
+are read from the real data (``--shared-data DIR``, else ``$SHARED_DATA``, else
+../shared/data); exit 1 with a line on stderr when they are absent.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from hmtt.datasets.sequences import ImageFolderSequence, VideoSequence
+from hmtt.datasets.shared_data import SHARED_DATA_HELP, absent_reason, shared_data_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 CAVIAR = "caviar_EnterExitCrossingPaths1front"
@@ -72,15 +75,17 @@ def bench(name: str, make, repeat: int, n_random: int) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data")
+    p.add_argument("--shared-data", type=Path, metavar="DIR", help=SHARED_DATA_HELP)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--random", type=int, default=60, help="random accesses per run")
     args = p.parse_args(argv)
-    folder = args.data / CAVIAR / "frames"
-    video = args.data / CAVIAR / "EnterExitCrossingPaths1front.mpg"
-    if not folder.is_dir() or not video.is_file():
-        print(f"CAVIAR data not found under {args.data}", file=sys.stderr)
-        return 1
+    data = shared_data_dir(args.shared_data, root=ROOT)
+    folder = data / CAVIAR / "frames"
+    video = data / CAVIAR / "EnterExitCrossingPaths1front.mpg"
+    for path in (folder, video):
+        if not path.exists():
+            print(f"CAVIAR: nothing to measure, {absent_reason(path)}", file=sys.stderr)
+            return 1
     bench("CAVIAR JPEG folder", lambda: ImageFolderSequence(folder), args.repeat, args.random)
     bench("CAVIAR MPEG video", lambda: VideoSequence(video), args.repeat, args.random)
     return 0

@@ -2,10 +2,12 @@
 
 Usage::
 
-    python bench/bench_detection.py [--frames 150] [--repeat 3]
+    python bench/bench_detection.py [--frames 150] [--repeat 3] [--shared-data DIR]
 
 On one core (OpenCV and BLAS limited to one thread), for the CAVIAR
-EnterExitCrossingPaths1front frames at 384×288 and upscaled to 768×576, side by side:
+EnterExitCrossingPaths1front frames (in the real data: ``--shared-data DIR``, else
+``$SHARED_DATA``, else ../shared/data; exit 1 with a line on stderr when they are absent)
+at 384×288 and upscaled to 768×576, side by side:
 
 * decode only: ``cv2.imdecode`` of the frames' JPEG bytes (+ BGR→RGB);
 * MOG2 + CC: ``cv2.BackgroundSubtractorMOG2`` (shadow detection on) and
@@ -45,11 +47,12 @@ import numpy as np  # noqa: E402
 from hmtt.detection.config import DetectionConfig  # noqa: E402
 from hmtt.detection.detector import Detector  # noqa: E402
 from hmtt.detection.segmentation import _segment  # noqa: E402
+from hmtt.datasets.shared_data import SHARED_DATA_HELP, absent_reason, shared_data_dir  # noqa: E402
 from hmtt.lowlevel.ghosts import GhostMonitor  # noqa: E402
 from hmtt.lowlevel.tracker import LowLevelTracker  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-CAVIAR = ROOT.parent / "shared" / "data" / "caviar_EnterExitCrossingPaths1front" / "frames"
+CAVIAR = Path("caviar_EnterExitCrossingPaths1front") / "frames"  # in the real data
 
 
 TARGET_FPS = {"384x288": 200, "768x576": 50}  # issue 3: detection + LLT on one core
@@ -66,10 +69,10 @@ def _best(fn, repeat: int) -> float:
     return best
 
 
-def _jpegs(size: tuple[int, int], n: int) -> list[bytes]:
-    files = sorted(CAVIAR.glob("*.jpg"))
+def _jpegs(folder: Path, size: tuple[int, int], n: int) -> list[bytes]:
+    files = sorted(folder.glob("*.jpg"))
     if len(files) < n:
-        raise SystemExit(f"need {n} CAVIAR frames in {CAVIAR}, found {len(files)}")
+        raise SystemExit(f"need {n} CAVIAR frames in {folder}, found {len(files)}")
     out = []
     for f in files[:n]:
         if size == (384, 288):
@@ -87,8 +90,9 @@ def _decode(data: bytes) -> np.ndarray:
                         cv2.COLOR_BGR2RGB)
 
 
-def bench(size: tuple[int, int], n: int, repeat: int) -> dict:
-    jpegs = _jpegs(size, n)
+def bench(folder: Path, size: tuple[int, int], n: int, repeat: int) -> dict:
+    """The figures of ``n`` frames of the JPEG ``folder`` at ``size``."""
+    jpegs = _jpegs(folder, size, n)
     frames = [_decode(j) for j in jpegs]
     # the minimum blob area is in pixels: scale it with the image area so that the
     # upscaled frames give the same blobs (and the LLT bank the same load)
@@ -145,14 +149,20 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="runs per measurement (best kept)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--wall", action="store_true", help="wall-clock instead of CPU time")
+    ap.add_argument("--shared-data", type=Path, metavar="DIR", help=SHARED_DATA_HELP)
     a = ap.parse_args(argv)
+    frames = shared_data_dir(a.shared_data, root=ROOT) / CAVIAR
+    if not frames.is_dir():
+        print(f"CAVIAR: nothing to measure, {absent_reason(frames)}", file=sys.stderr)
+        return 1
     global CLOCK
     if a.wall:
         CLOCK = time.perf_counter
     if a.frames < 70:
         ap.error("--frames must be >= 70 (training + threshold windows)")
     cv2.setNumThreads(1)
-    rows = [bench((384, 288), a.frames, a.repeat), bench((768, 576), a.frames, a.repeat)]
+    rows = [bench(frames, (384, 288), a.frames, a.repeat),
+            bench(frames, (768, 576), a.frames, a.repeat)]
     if a.json:
         print(json.dumps(rows, indent=2))
         return 0

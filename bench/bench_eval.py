@@ -1,6 +1,7 @@
 """Benchmark: scoring time of hmtt.evaluate against py-motmetrics alone and TrackEval alone.
 
-Cases: TUD-Campus (py-motmetrics' gt/test pair, when ../shared/data is present) and a seeded
+Cases: TUD-Campus (py-motmetrics' gt/test pair, when the real data is present: ``--shared-data
+DIR``, else ``$SHARED_DATA``, else ../shared/data; skipped with a line on stderr) and a seeded
 synthetic 1000-frame × 20-target case. For each case, on the same boxes:
 
 * ``hmtt score (all)``   — :func:`hmtt.evaluate.score`: CLEAR, identity, HOTA and every thesis
@@ -16,7 +17,7 @@ synthetic 1000-frame × 20-target case. For each case, on the same boxes:
 Then peak Python memory (tracemalloc) of ``score`` for growing numbers of frames, to show it
 is linear in the number of records. Run::
 
-    /work/venv/bin/python bench/bench_eval.py [--repeat 3] [--frames 1000] [--targets 20]
+    /work/venv/bin/python bench/bench_eval.py [--repeat 3] [--frames 1000] [--targets 20] [--shared-data DIR]
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-TUD = ROOT.parent / "shared" / "data" / "tud_campus" / "motmetrics"
+TUD = Path("tud_campus") / "motmetrics"  # in the real data
 
 
 def _rows_from_annotation(ann) -> np.ndarray:
@@ -151,24 +152,27 @@ def memory_scaling(targets: int, frames_list=(250, 500, 1000, 2000)) -> list[tup
 
 
 def main(argv=None) -> int:
+    sys.path.insert(0, str(ROOT))
+    from hmtt.datasets.shared_data import SHARED_DATA_HELP, absent_reason, shared_data_dir
+    from hmtt.evaluate._cases import random_case
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="timed repetitions (best is shown)")
     ap.add_argument("--frames", type=int, default=1000)
     ap.add_argument("--targets", type=int, default=20)
     ap.add_argument("--no-memory", action="store_true", help="skip the memory scaling table")
+    ap.add_argument("--shared-data", type=Path, metavar="DIR", help=SHARED_DATA_HELP)
     args = ap.parse_args(argv)
-
-    sys.path.insert(0, str(ROOT))
-    from hmtt.evaluate._cases import random_case
+    tud = shared_data_dir(args.shared_data, root=ROOT) / TUD
 
     rows = []
-    if (TUD / "gt.txt").exists():
+    if (tud / "gt.txt").exists():
         from hmtt.datasets.formats import load_annotation
 
-        rows += bench_case("TUD-Campus", load_annotation(TUD / "gt.txt", "mot"),
-                           load_annotation(TUD / "test.txt", "mot"), args.repeat)
+        rows += bench_case("TUD-Campus", load_annotation(tud / "gt.txt", "mot"),
+                           load_annotation(tud / "test.txt", "mot"), args.repeat)
     else:
-        print(f"(TUD-Campus skipped: {TUD} absent)")
+        print(f"TUD-Campus: skipped, {absent_reason(tud / 'gt.txt')}", file=sys.stderr)
     g, p = random_case(2026, n_frames=args.frames, n_targets=args.targets, persistent=True)
     rows += bench_case(f"synthetic {args.frames}x{args.targets}", g, p, args.repeat)
 

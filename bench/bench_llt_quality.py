@@ -9,11 +9,14 @@ the matched LLT between consecutive matched frames of one isolated stretch).
 
 Real sequences: MOTA and IDF1 of the confirmed LLTs against the ground truth (boxes,
 IoU 0.5, via hmtt.evaluate), LLTs created per ground-truth person, and distinct
-confirmed LLTs matched per person.
+confirmed LLTs matched per person. They are read from the real data (``--shared-data
+DIR``, else ``$SHARED_DATA``, else ../shared/data); an absent one is skipped with a line on
+stderr.
 
 Usage::
 
     python bench/bench_llt_quality.py [--synthetic] [--real] [--json] [--seeds 0,1,2] [--switches]
+    python bench/bench_llt_quality.py --real --shared-data DIR
 """
 
 from __future__ import annotations
@@ -28,7 +31,6 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 
 
 def _match(gt_boxes: dict[int, tuple], pred_boxes: dict[int, tuple], thr: float = 0.5):
@@ -158,6 +160,8 @@ def real(name: str, spec: str, gt_path: str | None, regions: str | None, config=
 
 
 def main(argv=None) -> int:
+    from hmtt.datasets.shared_data import SHARED_DATA_HELP, absent_reason, shared_data_dir
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--synthetic", action="store_true", help="only the synthetic scenes")
     ap.add_argument("--real", action="store_true", help="only CAVIAR and TUD-Campus")
@@ -168,6 +172,7 @@ def main(argv=None) -> int:
                     help="a TOML with [detection] and [lowlevel] tables instead of the defaults")
     ap.add_argument("--switches", action="store_true",
                     help="print each isolated-target identity switch (person, frame, LLTs) on stderr")
+    ap.add_argument("--shared-data", type=Path, metavar="DIR", help=SHARED_DATA_HELP)
     a = ap.parse_args(argv)
     config = None
     if a.config:
@@ -193,22 +198,22 @@ def main(argv=None) -> int:
                 if not a.json:
                     print(json.dumps(out["synthetic"][-1]), flush=True)
     if a.real or both:
-        cav = DATA / "caviar_EnterExitCrossingPaths1front"
-        if cav.is_dir():
-            out["real"].append(real("caviar_EnterExitCrossingPaths1front", str(cav),
-                                    str(cav / "feecp1gt.xml"),
-                                    str(ROOT / "datasets/regions/caviar_EnterExitCrossingPaths1front.toml"),
-                                    config))
-            if not a.json:
-                print(json.dumps(out["real"][-1]), flush=True)
-        tud = DATA / "tud_campus"
-        if tud.is_dir():
-            out["real"].append(real("tud_campus", str(tud), None, None, config))
+        data = shared_data_dir(a.shared_data, root=ROOT)
+        cav = data / "caviar_EnterExitCrossingPaths1front"
+        tud = data / "tud_campus"
+        cases = (("caviar_EnterExitCrossingPaths1front", cav, str(cav / "feecp1gt.xml"),
+                  str(ROOT / "datasets/regions/caviar_EnterExitCrossingPaths1front.toml")),
+                 ("tud_campus", tud, None, None))
+        for name, folder, gt_path, regions in cases:
+            if not folder.is_dir():
+                print(f"{name}: skipped, {absent_reason(folder)}", file=sys.stderr)
+                continue
+            out["real"].append(real(name, str(folder), gt_path, regions, config))
             if not a.json:
                 print(json.dumps(out["real"][-1]), flush=True)
     if a.json:
         print(json.dumps(out, indent=2))
-    return 0
+    return 1 if a.real and not out["real"] else 0  # --real with no real sequence measured nothing
 
 
 if __name__ == "__main__":

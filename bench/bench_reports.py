@@ -3,7 +3,7 @@ report and rerun recording (prints figures; not a test).
 
 Usage::
 
-    python bench/bench_reports.py [--frames 1000] [--targets 20] [--seed 0]
+    python bench/bench_reports.py [--frames 1000] [--targets 20] [--seed 0] [--shared-data DIR]
 
 The annotations are the seeded random 1000-frame × 20-target case of the scoring benchmark
 (:func:`hmtt.evaluate._cases.random_case`: jittered ground-truth boxes with misses, false
@@ -11,26 +11,32 @@ positives, identity swaps and hand-overs), standing in for a tracker's output; t
 are written once as JPEG files (640×480, a smooth texture with mild noise, scrolling) into a
 temporary folder and read back through :func:`hmtt.datasets.open_sequence`, so the
 recording pays the real decode + re-encode cost. Then the recording of the real CAVIAR
-sequence with its ground truth, when ``--data`` holds it.
+sequence with its ground truth, when the real data holds it (``--shared-data DIR``, else
+``$SHARED_DATA``, else ../shared/data; skipped with a line on stderr otherwise).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def main() -> None:
+    from hmtt.datasets.shared_data import SHARED_DATA_HELP, shared_data_dir
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=1000)
     ap.add_argument("--targets", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--data", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "data",
-                    help="the shared real data (for the CAVIAR recording)")
+    ap.add_argument("--shared-data", type=Path, metavar="DIR",
+                    help=SHARED_DATA_HELP + "; for the CAVIAR recording")
     args = ap.parse_args()
 
     import cv2
@@ -69,7 +75,7 @@ def main() -> None:
             sizes = "  ".join(f"{k} {p.stat().st_size / 1e6:.1f} MB" for k, p in res.files.items())
             print(f"{label}: total {total:.2f} s  ({parts})")
             print(f"    {sizes}")
-    bench_caviar(args.data)
+    bench_caviar(shared_data_dir(args.shared_data, root=ROOT))
 
 
 def bench_caviar(data: Path) -> None:
@@ -77,11 +83,12 @@ def bench_caviar(data: Path) -> None:
     384×288 JPEG) with its ground truth as the overlay."""
     from hmtt.datasets import open_sequence
     from hmtt.datasets.formats import load_annotation
+    from hmtt.datasets.shared_data import absent_reason
     from hmtt.reports.recording import write_recording
 
     folder = data / "caviar_EnterExitCrossingPaths1front"
     if not folder.is_dir():
-        print(f"caviar: skipped ({folder} is absent)")
+        print(f"caviar: skipped, {absent_reason(folder)}", file=sys.stderr)
         return
     seq = open_sequence(folder / "frames")
     gt = load_annotation(folder / "feecp1gt.xml")

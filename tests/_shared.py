@@ -8,8 +8,11 @@ from pathlib import Path
 
 import pytest
 
+from hmtt.datasets.shared_data import shared_data_dir
+
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = ROOT.parent / "shared" / "data"
+# the real sequences: $SHARED_DATA, else ../shared/data beside this checkout
+SHARED_DATA = shared_data_dir(root=ROOT)
 
 
 def write_video(path: Path, n: int, size=(64, 48), fps=10.0, *, cut: float | None = None):

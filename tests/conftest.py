@@ -1,4 +1,5 @@
-"""Shared fixtures: the read-only real data in ../shared/data (skipped when absent)."""
+"""Shared fixtures: the read-only real data ($SHARED_DATA, else ../shared/data beside the
+checkout; skipped when absent)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from pathlib import Path
 
 import pytest
 from hypothesis import settings
+
+from hmtt.datasets.shared_data import absent_reason
 
 from _shared import ROOT, SHARED_DATA, require  # noqa: F401  (re-exported for old imports)
 
@@ -20,8 +23,8 @@ settings.load_profile(os.environ.get("HMTT_HYPOTHESIS", "deterministic"))
 
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
-    """``../shared/data`` beside the checkout; tests using it skip when it is absent."""
+    """The real sequences (:func:`hmtt.datasets.shared_data_dir`: ``$SHARED_DATA``, else
+    ``../shared/data`` beside the checkout); tests using it skip when it is absent."""
     if not SHARED_DATA.is_dir():
-        pytest.skip(f"real sequences not available: {SHARED_DATA} is absent "
-                    "(it is beside the project checkout on developer machines and CI)")
+        pytest.skip(f"real sequences not available: {absent_reason(SHARED_DATA, option=None)}")
     return SHARED_DATA

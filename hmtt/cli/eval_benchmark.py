@@ -44,6 +44,7 @@ from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
 from hmtt.cli._common import add_common, add_skip_corrupt, print_json
 from hmtt.datasets.sequence import Sequence
+from hmtt.datasets.shared_data import SHARED_DATA_ENV, shared_data_dir
 from hmtt.errors import ConfigError, HmttError
 
 __all__ = ["register", "Suite", "SuiteSequence", "SuiteTracker", "load_suite", "run_benchmark",
@@ -259,7 +260,7 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
         The suite (TOML).
     shared_data : path, optional
         Value of ``${SHARED_DATA}``; default: the environment variable ``SHARED_DATA``, else
-        ``ROOT/../shared/data``.
+        ``ROOT/../shared/data`` (:func:`hmtt.datasets.shared_data_dir` with the root below).
     root : path, optional
         Folder that relative paths start from; default: the suite's ``root`` key (relative
         to the suite file), else the nearest folder above the suite holding a
@@ -280,17 +281,17 @@ def load_suite(path: str | os.PathLike[str], *, shared_data: str | os.PathLike[s
     if root is not None:
         base = Path(root)
     elif "root" in data:
-        # ${SHARED_DATA} may place it; any other variable is unknown (${ROOT} is this)
-        sd = shared_data if shared_data is not None else os.environ.get("SHARED_DATA")
+        # ${SHARED_DATA} may place it, when given or set (its default needs the root);
+        # any other variable is unknown (${ROOT} is this)
+        sd = shared_data if shared_data is not None else os.environ.get(SHARED_DATA_ENV)
         early = {"SHARED_DATA": str(Path(sd))} if sd else {}
         base = p.resolve().parent / Path(_expand(_str(data, "root", str(p)), early,
                                                  f"{p}: root")).expanduser()
     else:
         base = _project_root(p)
     base = base.resolve()
-    if shared_data is None:
-        shared_data = os.environ.get("SHARED_DATA") or (base.parent / "shared" / "data")
-    variables = {"SHARED_DATA": str(Path(shared_data)), "ROOT": str(base)}
+    shared_data = shared_data_dir(shared_data, root=base)
+    variables = {"SHARED_DATA": str(shared_data), "ROOT": str(base)}
 
     seqs: list[SuiteSequence] = []
     for name, where, e in _entries(data, "sequences", {"name", "spec", "gt", "gt_format",

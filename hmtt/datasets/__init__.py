@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-__all__ = ["open_sequence"]
+from hmtt.datasets.shared_data import shared_data_dir
+
+__all__ = ["open_sequence", "shared_data_dir"]
 
 
 def __getattr__(name: str):
