@@ -553,3 +553,17 @@ def test_a_long_interpolated_line_with_a_kink_at_its_end_is_written_in_seconds()
     assert time.perf_counter() - start < 10
     assert doc.count(b'keyframe="1"') == 4
     _assert_cvat_shows_every_record(ann)
+
+
+@pytest.mark.parametrize("degrees, keyframe", [
+    ((0.0, 180.0, 180.0), (True, False, True)),  # was IndexError in _fewest_keyframes
+    ((0.0, 180.0), (True, False)),               # was an endless breadth-first search
+])
+def test_a_half_turn_between_two_records_is_written(degrees, keyframe):
+    # np.unwrap leaves a step of exactly 180 degrees as it is, and ends() refused every k
+    # 180 degrees round, even the next record (no record between it and j to give back):
+    # no end at all, so path() raised or looped for ever
+    recs = tuple(_rotated(f, d, k) for f, (d, k) in enumerate(zip(degrees, keyframe)))
+    ann = Annotation(SequenceInfo("r", 100, 100, 25.0, 0, 10), targets=(Target(0),),
+                     records=recs)
+    _assert_cvat_shows_every_record(ann)

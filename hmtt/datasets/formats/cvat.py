@@ -456,10 +456,12 @@ def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tupl
             hi = np.minimum.accumulate((d + tol) / dt, axis=0)
             other = np.logical_or.accumulate(cid[j + 1:stop + 1] != cid[j])  # carried differs
             slope = d / dt
+            # farther round, CVAT turns the other way; but the next record (nothing
+            # between to give back) is an end whatever the turn, even a half one
+            turn_ok = (np.abs(d[:, -1]) < 180.0) | (np.arange(len(d)) == 0)
             ok = (slope >= np.vstack([-inf, lo[:-1]])).all(axis=1) & \
                 (slope <= np.vstack([inf, hi[:-1]])).all(axis=1) & \
-                ~np.concatenate([[False], other[:-1]]) & \
-                (np.abs(d[:, -1]) < 180.0)  # farther round, CVAT turns the other way
+                ~np.concatenate([[False], other[:-1]]) & turn_ok
             if stop == last or other[-1] or (lo[-1] > hi[-1]).any():
                 return np.flatnonzero(ok) + j + 1
             width *= 4
