@@ -55,7 +55,7 @@ from hmtt._io import atomic_write_bytes, sha256_file
 from hmtt.annotate.codec import (apply_diff, diff, diff_summary, invert_diff, target_from_json,
                                  target_to_json)
 from hmtt.annotate.journal import JOURNAL_VERSION, Journal, undo_stacks
-from hmtt.annotations import Annotation, Source, Target
+from hmtt.annotations import Annotation, Kind, Source, Target
 from hmtt.errors import AnnotationError, LockedError
 
 try:
@@ -592,13 +592,21 @@ class AnnotationStore:
             canonical = _load(tmp, self.format)
         finally:
             shutil.rmtree(tmpdir, ignore_errors=True)
-        pending = _pending(ann, canonical)
+        from hmtt.datasets.formats import FORMATS
+
+        # a group waits for a region only where a record could hold it (CAVIAR); in a
+        # format without groups it is a loss like any other (the edit changes nothing)
+        pending = tuple(t for t in _pending(ann, canonical)
+                        if t.kind == Kind.SINGLE or FORMATS[self.format].groups)
         if pending:
             from hmtt.datasets.formats._common import recordless_targets
 
-            # not lost: the journal keeps them (see the module docstring)
-            gone = set(recordless_targets(ann.replace(targets=pending)))
-            losses = [x for x in losses if x not in gone]
+            # not lost: the journal keeps them (see the module docstring); only the other
+            # targets without a record (a group in a format without groups) are lost
+            waiting = {t.key for t in pending}
+            whole = set(recordless_targets(ann))
+            losses = [x for x in losses if x not in whole] + recordless_targets(
+                ann.replace(targets=tuple(t for t in ann.targets if t.key not in waiting)))
             canonical = canonical.replace(targets=canonical.targets + pending)
         return canonical, data, losses, pending
 

@@ -10,6 +10,7 @@ import json
 import pytest
 
 from hmtt.annotate.store import AnnotationStore, journal_path
+from hmtt.annotations import Kind
 from hmtt.cli.annotate import main
 from hmtt.datasets.formats import load_annotation
 
@@ -141,7 +142,7 @@ def test_a_hand_edited_pending_list_is_refused_naming_the_journal(tmp_path, caps
 
 
 def test_pending_targets_as_the_tool_writes_them_are_read_back(tmp_path, capsys):
-    gt = _init(tmp_path, "pets", capsys)
+    gt = _init(tmp_path, "caviar", capsys)  # CAVIAR: a group can wait for a region too
     script = tmp_path / "s.txt"
     script.write_text("add-target --label a\nadd-target 3\nset-attr k v --target 3\n"
                       "add-target 1 --kind group --members 0,3\n")
@@ -219,3 +220,29 @@ def test_interpolate_says_why_a_cvat_gap_after_a_track_end_stays_empty(tmp_path,
     assert main(["interpolate", str(gt), "0", "-q"]) == 0
     got = load_annotation(gt, "cvat")
     assert [(r.frame, r.box.x) for r in got.records] == [(2, 10), (3, 20), (4, 30), (5, 40)]
+
+
+@pytest.mark.parametrize("fmt", ["cvat", "pets", "mot"])
+def test_a_group_does_not_wait_for_a_region_in_a_format_without_groups(tmp_path, capsys, fmt):
+    # these formats hold no group records at all, so a group kept "until set-region gives
+    # it one" was a promise the next set-region broke (the group dropped, with a warning)
+    gt = _init(tmp_path, fmt, capsys)
+    for tid in ("0", "1"):
+        assert main(["add-target", str(gt), tid, "-q"]) == 0
+    before = journal_path(gt).read_text()
+    capsys.readouterr()
+    assert main(["add-target", str(gt), "--kind", "group", "--members", "0,1"]) == 0
+    out, err = capsys.readouterr()
+    assert "no change" in out and "nothing journalled" in out
+    assert "1 target(s) without any record (group 0): not written" in err
+    assert journal_path(gt).read_text() == before
+    with AnnotationStore(gt) as store:
+        assert [t.key for t in store.annotation.targets] == [(Kind.SINGLE, 0), (Kind.SINGLE, 1)]
+
+
+def test_a_group_waits_for_a_region_in_caviar(tmp_path, capsys):
+    gt = _init(tmp_path, "caviar", capsys)
+    for args in (["0"], ["1"], ["--kind", "group", "--members", "0,1"]):
+        assert main(["add-target", str(gt), *args, "-q"]) == 0
+    with AnnotationStore(gt) as store:
+        assert (Kind.GROUP, 0) in [t.key for t in store.annotation.targets]

@@ -43,7 +43,8 @@ class FormatSpec:
     """One ground-truth format: its name, what it is, its readers and writers.
 
     ``read(path, **options) -> Annotation``; ``write(ann, path) -> list[str]`` (what was
-    dropped); ``losses(ann) -> list[str]`` the same list without writing.
+    dropped); ``losses(ann) -> list[str]`` the same list without writing; ``groups``: the
+    format holds group records (with their members).
     """
 
     name: str
@@ -52,6 +53,7 @@ class FormatSpec:
     read: Callable[..., Annotation]
     write: Callable[[Annotation, str | os.PathLike[str]], list[str]]
     losses: Callable[[Annotation], list[str]]
+    groups: bool = False
 
 
 def _registry() -> dict[str, FormatSpec]:
@@ -59,9 +61,9 @@ def _registry() -> dict[str, FormatSpec]:
 
     specs = [
         FormatSpec("hmtt", "canonical hmtt XML (lossless)", (".xml", ".hmtt.xml"),
-                   hmtt_xml.read, hmtt_xml.write, hmtt_xml.losses),
+                   hmtt_xml.read, hmtt_xml.write, hmtt_xml.losses, groups=True),
         FormatSpec("caviar", "CAVIAR CVML XML", (".xml",), caviar.read, caviar.write,
-                   caviar.losses),
+                   caviar.losses, groups=True),
         FormatSpec("pets", "PETS 2009 XML", (".xml",), pets.read, pets.write, pets.losses),
         FormatSpec("mot", "MOTChallenge txt (gt or results)", (".txt",), mot.read, mot.write,
                    mot.losses),
