@@ -210,6 +210,11 @@ class Polygon:
         pts = tuple((float(x), float(y)) for x, y in self.points)
         for p in pts:
             _finite("Polygon", *p)
+        if pts:  # its bounding box must be a Box too (a width past the float range is none)
+            xs, ys = [x for x, _ in pts], [y for _, y in pts]
+            if not (math.isfinite(max(xs) - min(xs)) and math.isfinite(max(ys) - min(ys))):
+                raise ValueError(f"Polygon needs a finite extent. Got x {min(xs)}..{max(xs)}, "
+                                 f"y {min(ys)}..{max(ys)}.")
         object.__setattr__(self, "points", pts)
 
     @classmethod

@@ -166,3 +166,12 @@ def test_mask_window_and_clipped_cut_at_the_image_border():
     assert (c.x0, c.y0, c.bits.shape, c.area) == (0, 1, (2, 2), 4)
     assert m.clipped(10, 3).to_full(10, 3).sum() == m.to_full(10, 3).sum()
     assert Mask(20, 20, np.ones((2, 2), bool)).clipped(10, 10).area == 0
+
+
+def test_a_polygon_wider_than_the_float_range_is_refused():
+    # its bounding box would be Box(0, -1e300, 5, inf): CVAT's polygon-track test raised a
+    # bare ValueError from the writer (found by test_format_properties in the full suite)
+    with pytest.raises(ValueError, match="Polygon needs a finite extent"):
+        Polygon(((0.0, 1.7976931348623157e308), (0.0, -1e300), (5.0, 5.0)))
+    big = Polygon(((0.0, 1e308), (0.0, -1e307), (5.0, 5.0)))  # wide but representable
+    assert big.bounding_box().h == pytest.approx(1.1e308)

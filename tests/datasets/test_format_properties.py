@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import string
 
@@ -44,7 +45,16 @@ def ellipses(draw):
     return Ellipse(draw(finite), draw(finite), a, b, draw(finite))
 
 
-polygons = st.lists(st.tuples(finite, finite), max_size=5).map(lambda p: Polygon(tuple(p)))
+
+
+def _finite_extent(points) -> bool:
+    """The points span less than the float range (a Polygon refuses a wider one)."""
+    xs, ys = [x for x, _ in points], [y for _, y in points]
+    return not points or (math.isfinite(max(xs) - min(xs)) and math.isfinite(max(ys) - min(ys)))
+
+
+polygons = st.lists(st.tuples(finite, finite), max_size=5).filter(_finite_extent).map(
+    lambda p: Polygon(tuple(p)))
 
 
 @st.composite
