@@ -11,7 +11,8 @@ from typing import Any, Callable
 from hmtt import __version__
 from hmtt.errors import HmttError
 
-__all__ = ["make_parser", "run", "print_json", "add_common", "EXIT_OK", "EXIT_FAIL", "EXIT_USAGE"]
+__all__ = ["make_parser", "run", "print_json", "add_common", "without_low_level", "EXIT_OK",
+           "EXIT_FAIL", "EXIT_USAGE"]
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -128,3 +129,16 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None,
     except KeyboardInterrupt:
         print(f"{parser.prog}: interrupted", file=sys.stderr)
         return 130
+
+
+def without_low_level(ann, source, *, prog: str = "hmtt-annotate", hint: str = "",
+                      quiet: bool = False):
+    """``ann`` without a tracker output's low-level tracks (hmtt-track's tracks.xml holds
+    them as targets marked level=llt, :func:`hmtt.pipeline.with_low_level`: other views of
+    the tracked people, not people), saying on stderr how many were left out (unless
+    ``quiet``); ``hint`` ends that line."""
+    people = ann.without_low_level()
+    if (n := len(ann.targets) - len(people.targets)) and not quiet:
+        print(f"{prog}: note: {source}: its {n} low-level track(s) (targets marked level=llt) "
+              f"left out{hint}", file=sys.stderr)
+    return people

@@ -245,15 +245,10 @@ def _cmd_init(args) -> int:
     if args.from_file:
         from hmtt.datasets.formats import load_annotation
 
-        ann = load_annotation(args.from_file, args.from_format)
-        # a tracks.xml of hmtt-track holds its low-level tracks too (targets marked
-        # level=llt, hmtt.pipeline.with_low_level): other views of the tracked people, not
-        # people to annotate
-        people = ann.without_low_level()
-        if n := len(ann.targets) - len(people.targets):
-            print(f"hmtt-annotate: warning: {args.from_file}: its {n} low-level "
-                  "track(s) (targets marked level=llt) are left out", file=sys.stderr)
-            ann = people
+        from hmtt.cli._common import without_low_level
+
+        ann = without_low_level(load_annotation(args.from_file, args.from_format),
+                                args.from_file)  # not people to annotate
         if ann.sequence.first_frame != info.first_frame:
             # the file's first frame is the sequence's first image (a MOTChallenge file's
             # frame 1 on a folder numbered from 0), whatever number each gives it

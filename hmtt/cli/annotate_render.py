@@ -147,15 +147,11 @@ def _run(args) -> int:
     from hmtt.datasets.formats import load_annotation
 
     ann = load_annotation(args.file, args.format)
-    if not args.low_level:
-        # a tracks.xml of hmtt-track holds its low-level tracks too (targets marked
-        # level=llt, hmtt.pipeline.with_low_level): not more people to draw
-        people = ann.without_low_level()
-        if (n := len(ann.targets) - len(people.targets)) and not args.quiet:
-            print(f"hmtt-annotate render: note: {args.file}: its {n} low-level track(s) "
-                  "(targets marked level=llt) left out; --low-level draws them",
-                  file=sys.stderr)
-        ann = people
+    if not args.low_level:  # not more people to draw
+        from hmtt.cli._common import without_low_level
+
+        ann = without_low_level(ann, args.file, prog="hmtt-annotate render",
+                                hint="; --low-level draws them", quiet=args.quiet)
     seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     if ann.sequence.first_frame != seq.first_frame:
         # the file's first frame is the sequence's first image (a MOTChallenge file's frame 1

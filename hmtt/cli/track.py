@@ -107,9 +107,7 @@ def _handle(args: argparse.Namespace) -> int:
                 keep_layers=maps is not None)
     result = with_low_level(out.result, out.low_level)  # LLTs as targets marked level=llt
     # tracks.txt holds the tracker's single-target tracks, not its low-level tracks
-    tracks_only = result.without_low_level()
-    tracks_only = tracks_only.with_records(r for r in tracks_only.records
-                                           if r.kind == Kind.SINGLE)
+    tracks_only = out.result.with_records(r for r in out.result.records if r.kind == Kind.SINGLE)
     args.out.mkdir(parents=True, exist_ok=True)
     save_annotation(tracks_only, txt, format="mot")
     save_annotation(result, xml, format="hmtt")

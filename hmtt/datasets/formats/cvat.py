@@ -413,10 +413,8 @@ def _keyframes(kind: str, rel: list[int], recs: tuple[TargetRecord, ...],
 def _cvat_turn(right: float, left: float) -> float:
     """The rotation CVAT interpolates from ``left`` to ``right`` degrees (its
     ``find_angle_diff``): the short way round, and 1 degree for exactly -180."""
-    d = ((right - left + 180.0) % 360.0) - 180.0
-    if abs(d) >= 180.0:
-        d = 360.0 - abs(d) * -1 if d > 0 else 1.0
-    return d
+    d = ((right - left + 180.0) % 360.0) - 180.0  # in [-180, 180)
+    return 1.0 if d == -180.0 else d  # CVAT's branch for |d| >= 180 gives 1 there
 
 
 def _fewest_keyframes(rel: list[int], geom: list[np.ndarray], carried: list[tuple],
