@@ -63,7 +63,8 @@ try:
 except ImportError:  # pragma: no cover - not on Linux
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["FileLock", "AnnotationStore", "journal_path", "lock_path", "describe_entry",
+__all__ = ["FileLock", "AnnotationStore", "read_annotation", "journal_path", "lock_path",
+           "describe_entry",
            "unsaved_summary"]
 
 _STARTING_GRACE_S = 10.0  # an empty lock younger than this is being created, not stale
@@ -315,6 +316,15 @@ def _pending_from(entry: dict[str, Any], where: str,
     return targets
 
 
+def _with_pending(ann: Annotation, entry: dict[str, Any], journal: Path
+                  ) -> tuple[Annotation, tuple[Target, ...]]:
+    """``ann`` read from the file that ``entry`` wrote, with the targets that entry keeps
+    waiting for a region (those the file does not hold), and those targets."""
+    have = {t.key for t in ann.targets}
+    pending = tuple(t for t in _pending_from(entry, str(journal), ann) if t.key not in have)
+    return (ann.replace(targets=ann.targets + pending) if pending else ann), pending
+
+
 def _markers_from_records(ann: Annotation) -> Annotation:
     """``ann`` without the CVAT outside markers of its targets (``cvat.outside``), which the
     CVAT writer completes from the records."""
@@ -419,6 +429,30 @@ def unsaved_summary(wanted: Annotation, saved: Annotation) -> str | None:
     b = saved.with_records(_comparable(r) for r in saved.records)
     d = diff(a, b)
     return diff_summary(d) if d else None
+
+
+def read_annotation(path: str | os.PathLike[str], format: str | None = None
+                    ) -> tuple[Annotation, tuple[Target, ...], str]:
+    """An annotation file as the edit commands see it, for commands that only read it
+    (``stats``, ``convert``, ``review``): ``(annotation, pending, format)``.
+
+    The format is the one :class:`AnnotationStore` would use (``format``, else the one the
+    journal recorded when it wrote these very bytes, else the content's), and the targets
+    the journal's last entry keeps waiting for a region are added while the file is the one
+    that entry wrote (``pending`` lists them). Nothing is locked or written: a journal that
+    a crash left to repair is repaired by the next edit."""
+    p = Path(path)
+    if not p.is_file():
+        raise AnnotationError(f"{p}: no such annotation file.")
+    journal = Journal(journal_path(p))
+    entries = journal.read()[0]
+    digest = sha256_file(p)
+    fmt = format or _detect(p, entries, digest)
+    ann = _load(p, fmt)
+    if entries and entries[-1].get("after") == digest:
+        ann, pending = _with_pending(ann, entries[-1], journal.path)
+        return ann, pending, fmt
+    return ann, (), fmt
 
 
 class AnnotationStore:
@@ -562,13 +596,7 @@ class AnnotationStore:
                 self.recovered.append("dropped the target(s) still waiting for a region ("
                                       + ", ".join(lost) + "): add them again")
         else:  # the file is the one the last entry wrote: its targets without records too
-            have = {t.key for t in self._ann.targets}
-            pending = tuple(t for t in _pending_from(entries[-1], str(self.journal.path),
-                                                     self._ann)
-                            if t.key not in have)
-            if pending:
-                self._ann = self._ann.replace(targets=self._ann.targets + pending)
-            self.pending = pending
+            self._ann, self.pending = _with_pending(self._ann, entries[-1], self.journal.path)
 
     def _serialise(self, ann: Annotation
                    ) -> tuple[Annotation, bytes, list[str], tuple[Target, ...]]:

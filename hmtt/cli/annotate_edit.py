@@ -504,9 +504,9 @@ Exit code 0; with --strict, 1 when any error-level issue is found."""
 
 def _cmd_review(args) -> int:
     from hmtt.annotate.review import ReviewConfig, review
-    from hmtt.datasets.formats import load_annotation
+    from hmtt.annotate.store import read_annotation
 
-    ann = load_annotation(args.gt_file, args.format)
+    ann = read_annotation(args.gt_file, args.format)[0]
     if args.size:
         w, h = _size(args.size)
         ann = ann.replace(sequence=dataclasses.replace(ann.sequence, width=w, height=h))

@@ -19,7 +19,10 @@ STATS_HELP = """Count what a ground-truth file holds.
 
 JSON keys: frames (frames with at least one record), first_frame / last_frame (of those),
 targets (distinct single-target ids), groups (distinct group ids), objects (per-frame
-single-target records), group_records (per-frame group records), events, format, path."""
+single-target records), group_records (per-frame group records), events, pending (targets
+added by hmtt-annotate that have no region yet: a CAVIAR, PETS, MOTChallenge or CVAT file
+holds a target only through its records, so its journal keeps them; they are counted in
+targets and groups too), format, path."""
 
 CONVERT_HELP = """Convert a ground-truth file between formats.
 
@@ -71,11 +74,11 @@ def register(subparsers) -> None:
 
 
 def cmd_stats(args: argparse.Namespace) -> int:
-    from hmtt.datasets.formats import detect_format, load_annotation
+    from hmtt.annotate.store import read_annotation
 
-    fmt = args.from_format or detect_format(args.file)
-    ann = load_annotation(args.file, fmt)
+    ann, pending, fmt = read_annotation(args.file, args.from_format)
     stats = dict(ann.stats())
+    stats["pending"] = len(pending)
     if args.json:
         print_json({**stats, "format": fmt, "path": args.file})
     else:
@@ -83,16 +86,18 @@ def cmd_stats(args: argparse.Namespace) -> int:
         for k in ("frames", "first_frame", "last_frame", "targets", "groups", "objects",
                   "group_records", "events"):
             print(f"  {k:<14}{stats[k]}")
+        if pending:
+            print(f"  {'pending':<14}{len(pending)} (" + ", ".join(
+                t.kind.who(t.target_id) for t in pending) + ": no region yet, kept by the journal)")
     return EXIT_OK
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    from hmtt.datasets.formats import (detect_format, load_annotation, output_format,
-                                       save_annotation)
+    from hmtt.annotate.store import read_annotation
+    from hmtt.datasets.formats import output_format, save_annotation
 
-    src = args.from_format or detect_format(args.input)
     dst = args.to_format or output_format(args.output)
-    ann = load_annotation(args.input, src)
+    ann, _, src = read_annotation(args.input, args.from_format)
     dropped = save_annotation(ann, args.output, dst)
     for d in dropped:
         print(f"hmtt-annotate convert: warning: {src} -> {dst} loses {d}", file=sys.stderr)

@@ -246,3 +246,37 @@ def test_a_group_waits_for_a_region_in_caviar(tmp_path, capsys):
         assert main(["add-target", str(gt), *args, "-q"]) == 0
     with AnnotationStore(gt) as store:
         assert (Kind.GROUP, 0) in [t.key for t in store.annotation.targets]
+
+
+def test_stats_and_convert_see_the_targets_waiting_for_a_region(tmp_path, capsys):
+    gt = _init(tmp_path, "pets", capsys)
+    assert main(["add-target", str(gt), "-q"]) == 0
+    journal = journal_path(gt).read_bytes()
+    capsys.readouterr()
+    assert main(["stats", str(gt), "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert (stats["targets"], stats["pending"], stats["objects"]) == (1, 1, 0)
+    assert journal_path(gt).read_bytes() == journal  # read-only: nothing journalled
+    assert main(["convert", str(gt), str(tmp_path / "out.xml"), "-q"]) == 0
+    assert load_annotation(tmp_path / "out.xml", "hmtt").target_ids() == [0]  # hmtt XML holds it
+    capsys.readouterr()
+    assert main(["convert", str(gt), str(tmp_path / "out.txt"), "-q"]) == 0
+    assert "1 target(s) without any record (target 0)" in capsys.readouterr().err  # named, not silent
+    assert main(["set-region", str(gt), "0", "2", "box", "1", "2", "3", "4", "-q"]) == 0
+    assert main(["stats", str(gt), "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert (stats["targets"], stats["pending"], stats["objects"]) == (1, 0, 1)
+
+
+def test_stats_reads_an_empty_mot_file_made_by_init_and_drops_pending_after_an_outside_change(
+        tmp_path, capsys):
+    gt = _init(tmp_path, "mot", capsys)  # empty and not named .txt: only the journal tells
+    assert main(["add-target", str(gt), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["stats", str(gt), "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert (stats["format"], stats["targets"], stats["pending"]) == ("mot", 1, 1)
+    gt.write_text("1,5,1,2,3,4,1,1,1\n")  # another program writes the file
+    assert main(["stats", str(gt), "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert (stats["targets"], stats["pending"]) == (1, 0)  # its own target 5 only
