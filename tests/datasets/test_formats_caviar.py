@@ -227,6 +227,39 @@ def test_bad_group_members(tmp_path):
     assert ei.value.line == 6 and ei.value.element == "members"
 
 
+def test_comments_and_processing_instructions_inside_text_elements_are_skipped(tmp_path):
+    # el.text stops at the first comment or PI: <members><!-- c -->0,1</members> read as
+    # no members at all, <movement><?pi?>walking</movement> as an empty movement
+    plain = tmp_path / "plain.xml"
+    plain.write_bytes(CRLF_DOC.encode())
+    noisy = tmp_path / "noisy.xml"
+    noisy.write_bytes(CRLF_DOC.replace("<orientation>12", "<orientation><!-- deg -->12")
+                      .replace(">occluded<", "><?editor x?>occluded<")
+                      .replace(">walking</movement>", "><!-- m -->walk<!-- n -->ing</movement>")
+                      .encode())
+    assert load_annotation(noisy, "caviar") == load_annotation(plain, "caviar")
+    group = (b'<dataset name="t">\n<frame number="0">\n<objectlist/>\n<grouplist>\n'
+             b'<group id="0"><box xc="1" yc="1" w="4" h="2"/>\n'
+             b'<members><!-- the pair -->0,1</members></group>\n</grouplist>\n</frame>\n'
+             b'</dataset>\n')
+    p = tmp_path / "group.xml"
+    p.write_bytes(group)
+    (r,) = load_annotation(p, "caviar").records
+    assert r.members == (0, 1)
+
+
+def test_an_element_inside_a_text_element_is_refused(tmp_path):
+    # an XInclude (never expanded) or any other element where CVML has text
+    p = tmp_path / "xi.xml"
+    p.write_bytes(_doc('<object id="1">\n<box xc="1" yc="1" w="4" h="2"/>\n<appearance>'
+                       '<xi:include xmlns:xi="http://www.w3.org/2001/XInclude" href="a.txt" '
+                       'parse="text"/>visible</appearance>\n</object>'))
+    with pytest.raises(FormatError) as ei:
+        load_annotation(p, "caviar")
+    assert (ei.value.path, ei.value.line) == (str(p), 6)
+    assert "text only" in str(ei.value) and "appearance" in str(ei.value)
+
+
 def test_writing_a_non_caviar_annotation_derives_appearance_and_warns(tmp_path):
     ann = Annotation(
         targets=(Target(1, label="walker"), Target(5, Kind.GROUP, members=(1, 2))),

@@ -181,6 +181,34 @@ def test_bad_shapes_are_located(tmp_path, shape, words, element):
     assert words in str(ei.value)
 
 
+def test_comments_and_processing_instructions_inside_text_elements_are_skipped(tmp_path):
+    # el.text / findtext stop at the first comment or PI: <size><!-- c -->10</size> read
+    # as no size (n_frames from the records), <name><?pi?>walkers</name> as an empty name
+    plain = tmp_path / "plain.xml"
+    plain.write_bytes(CVAT)
+    noisy = tmp_path / "noisy.xml"
+    noisy.write_bytes(CVAT.replace(b"<size>10", b"<size><!-- frames -->10")
+                      .replace(b"<name>walkers", b"<name><?tool x?>walkers")
+                      .replace(b"<width>384", b"<width><!-- px -->384")
+                      .replace(b"<name>person", b"<name><!-- l -->person")
+                      .replace(b"<version>1.1", b"<version><!-- v -->1.1")
+                      .replace(b'"pose">walking', b'"pose"><!-- a -->walking'))
+    ann = load_annotation(noisy)
+    assert (ann.sequence.name, ann.sequence.n_frames, ann.sequence.width) == ("walkers", 10, 384)
+    assert ann == load_annotation(plain)
+
+
+def test_an_element_inside_a_text_element_is_refused(tmp_path):
+    p = tmp_path / "xi.xml"
+    p.write_bytes(CVAT.replace(b"<size>10</size>",
+                               b'<size><xi:include xmlns:xi="http://www.w3.org/2001/XInclude" '
+                               b'href="n.txt" parse="text"/></size>'))
+    with pytest.raises(FormatError) as ei:
+        load_annotation(p)
+    assert (ei.value.path, ei.value.line) == (str(p), 8)
+    assert "text only" in str(ei.value) and "<size>" in str(ei.value)
+
+
 def test_cvat_for_images_is_refused_clearly(tmp_path):
     p = tmp_path / "img.xml"
     p.write_bytes(b'<annotations><version>1.1</version>\n<image id="0" name="a.jpg"/></annotations>')

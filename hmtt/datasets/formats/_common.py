@@ -64,6 +64,29 @@ def located(path, el, func: Callable[[], T]) -> T:
         raise FormatError(str(exc), **where(path, el)) from None
 
 
+def element_text(el: etree._Element, path) -> str:
+    """The character data of a text-only element (``<members>0,1</members>``).
+
+    ``el.text`` stops at the first comment or processing instruction, so
+    ``<members><!-- pair -->0,1</members>`` would read as empty: the text around comments
+    and processing instructions is joined instead. A child element is a
+    :class:`FormatError` naming it (e.g. an ``xi:include``, which is never expanded).
+    """
+    parts = [el.text or ""]
+    for child in el:
+        if isinstance(child.tag, str):
+            raise FormatError(f"unexpected <{child.tag}> in <{el.tag}> (text only)",
+                              **where(path, child))
+        parts.append(child.tail or "")
+    return "".join(parts)
+
+
+def child_text(el: etree._Element, tag: str, path) -> str | None:
+    """:func:`element_text` of the first ``tag`` child of ``el`` (None without one)."""
+    child = el.find(tag)
+    return None if child is None else element_text(child, path)
+
+
 def get_attr(el: etree._Element, name: str, path, *, required: bool = True,
              default: str | None = None) -> str | None:
     v = el.get(name)

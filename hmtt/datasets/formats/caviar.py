@@ -75,7 +75,8 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Target, TargetRecord, attrs
-from hmtt.datasets.formats._common import (dataset_frames, fmt_num, frame_range, located,
+from hmtt.datasets.formats._common import (dataset_frames, element_text, fmt_num, frame_range,
+                                           located,
                                            parse_float, parse_centre_box, parse_int, record_box,
                                            recordless_targets, renumbering_loss, split_attrs,
                                            where,
@@ -112,7 +113,7 @@ def _text(el, tag: str, path, *, required: bool = True) -> tuple[str | None, etr
             raise FormatError(f"<{el.tag} id={el.get('id')!r}> has no <{tag}>",
                               **where(path, el))
         return None, None
-    return (child.text or "").strip(), child
+    return element_text(child, path).strip(), child
 
 
 def _hyp_prefix(k: int) -> str:
@@ -141,7 +142,7 @@ def _read_hypotheses(el, path, out: dict[str, str]) -> None:
                 continue
             if child.tag not in _HYP_FIELDS:
                 raise FormatError(f"unexpected <{child.tag}> in <hypothesis>", **where(path, child))
-            out[pre + child.tag] = (child.text or "").strip()
+            out[pre + child.tag] = element_text(child, path).strip()
             ev = child.get("evaluation")
             if ev is not None:
                 out[f"{pre}{child.tag}.evaluation"] = ev

@@ -51,9 +51,9 @@ from lxml import etree
 
 from hmtt._io import atomic_write_bytes
 from hmtt.annotations import Annotation, Kind, SequenceInfo, Source, Target, TargetRecord, attrs
-from hmtt.datasets.formats._common import (fmt_num, located, parse_bool01, parse_float,
-                                           parse_int, record_box, recordless_targets,
-                                           renumbering_loss, where)
+from hmtt.datasets.formats._common import (child_text, element_text, fmt_num, located,
+                                           parse_bool01, parse_float, parse_int, record_box,
+                                           recordless_targets, renumbering_loss, where)
 from hmtt.datasets.xmlsafe import parse_xml
 from hmtt.errors import AnnotationError, FormatError
 from hmtt.geometry import Box, Polygon
@@ -104,31 +104,35 @@ def _read_meta(meta, path, out_attrs: dict[str, str]) -> dict:
         task = meta.find("job")
     if task is None:
         return info
-    name = task.findtext("name")
+    # element_text, not .text/findtext: a comment in <size> must not empty it
+    name = child_text(task, "name", path)
     if name is not None:
         info["name"] = name.strip()
     size = task.find("size")
-    if size is not None and (size.text or "").strip():
-        info["n_frames"] = parse_int(size.text, "task size", path, size, min_value=0)
+    if size is not None and element_text(size, path).strip():
+        info["n_frames"] = parse_int(element_text(size, path), "task size", path, size,
+                                     min_value=0)
     for k in _TASK_KEYS:
-        v = task.findtext(k)
+        v = child_text(task, k, path)
         if v is not None and v.strip():
             out_attrs[f"{C}task.{k}"] = v.strip()
     el = task.find("start_frame")
-    if el is not None and (el.text or "").strip():
-        info["start"] = parse_int(el.text, "start_frame", path, el, min_value=0)
+    if el is not None and element_text(el, path).strip():
+        info["start"] = parse_int(element_text(el, path), "start_frame", path, el, min_value=0)
     el = task.find("frame_filter")
     if el is not None:
-        info["step"] = _frame_step(el.text, path, el)
+        info["step"] = _frame_step(element_text(el, path), path, el)
     osz = task.find("original_size")
     if osz is None:
         osz = meta.find("original_size")
     if osz is not None:
         for k in ("width", "height"):
             el = osz.find(k)
-            if el is not None and (el.text or "").strip():
-                info[k] = parse_int(el.text, f"original_size {k}", path, el, min_value=0)
-    labels = [(lb.findtext("name") or "").strip() for lb in task.iterfind("labels/label")]
+            if el is not None and element_text(el, path).strip():
+                info[k] = parse_int(element_text(el, path), f"original_size {k}", path, el,
+                                    min_value=0)
+    labels = [(child_text(lb, "name", path) or "").strip()
+              for lb in task.iterfind("labels/label")]
     if labels:
         out_attrs[C + "labels"] = "\n".join(labels)
     return info
@@ -149,7 +153,7 @@ def from_tree(tree: etree._ElementTree, path: str) -> Annotation:
         if not isinstance(child.tag, str):
             continue
         if child.tag == "version":
-            version = (child.text or "").strip()
+            version = element_text(child, path).strip()
             if not version.startswith("1."):
                 raise FormatError(f"CVAT XML version 1.x expected. Got {version!r}.",
                                   **where(path, child))
@@ -229,7 +233,7 @@ def _read_track(tr, tid: int, path, start: int = 0,
             if a.tag != "attribute" or a.get("name") is None:
                 raise FormatError(f"unexpected <{a.tag}> in <{sh.tag}> (expected "
                                   "<attribute name=...>)", **where(path, a))
-            r_attrs[f"{C}attr.{a.get('name')}"] = a.text or ""
+            r_attrs[f"{C}attr.{a.get('name')}"] = element_text(a, path)
         if sh.tag == "box":
             xtl, ytl, xbr, ybr = (parse_float(sh.get(k), k, path, sh)
                                   for k in ("xtl", "ytl", "xbr", "ybr"))
