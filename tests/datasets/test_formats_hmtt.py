@@ -229,6 +229,28 @@ def test_format_of_a_utf16_document_is_detected(tmp_path):
     assert load_annotation(p) == ann
 
 
+@pytest.mark.parametrize("codec", ["utf-16-le", "utf-16-be", "utf-32-le", "utf-32-be"])
+def test_format_of_a_wide_document_without_bom_is_detected(tmp_path, codec):
+    # xmlsafe reads these (XML 1.0 appendix F: the declaration's own bytes tell); detection
+    # looked at the raw bytes, found no root element and said "XML root element <None>"
+    ann = full_annotation()
+    text = hmtt_xml.to_bytes(ann).decode("utf-8").replace("encoding='UTF-8'",
+                                                          f"encoding='{codec.upper()}'")
+    p = tmp_path / "wide.xml"
+    p.write_bytes(text.encode(codec))
+    assert detect_format(p) == "hmtt"
+    assert load_annotation(p) == ann
+
+
+def test_format_detection_without_a_root_element_says_so(tmp_path):
+    p = tmp_path / "x.xml"
+    p.write_bytes(b'<?xml version="1.0"?>\n<!--' + b"x" * (1 << 16) + b"-->\n<hmtt/>")
+    with pytest.raises(FormatError) as ei:
+        load_annotation(p)
+    assert ei.value.path == str(p) and "no XML root element in the first 64 KiB" in str(ei.value)
+    assert "<None>" not in str(ei.value)
+
+
 @pytest.mark.parametrize("head", [b'<?xml version="1.0"?>\n<!-- no end <hmtt version="1">',
                                   b'<?xml version="1.0"?>\n<!DOCTYPE hmtt', b"<?xml version"])
 def test_format_detection_ends_on_an_unclosed_comment_or_declaration(tmp_path, head):

@@ -137,9 +137,20 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         if head.startswith(bom):
             head = head[len(bom):].decode(codec, errors="ignore").encode("utf-8")
             break
+    else:
+        if len(head) >= 4 and (head[0] == 0 or head[1] == 0):  # BOM-less UTF-16/32 (xmlsafe too)
+            for codec in ("utf-32-be", "utf-32-le", "utf-16-be", "utf-16-le"):
+                text = head.decode(codec, errors="ignore")
+                if text.lstrip().startswith("<"):
+                    head = text.encode("utf-8")
+                    break
     stripped = head.lstrip(b"\xef\xbb\xbf \t\r\n")
     if stripped.startswith(b"<"):
         tag = _root_tag(stripped)
+        if tag is None:
+            raise FormatError(f"no XML root element in the first {_HEAD_BYTES // 1024} KiB "
+                              "(cannot tell the format); name the format explicitly",
+                              path=str(p))
         if tag == "hmtt":
             return "hmtt"
         if tag == "annotations":
