@@ -88,7 +88,8 @@ def write_class_maps(class_maps, out_dir: Path) -> int:
 def _handle(args: argparse.Namespace) -> int:
     from hmtt.annotations import Kind
     from hmtt.datasets import open_sequence
-    from hmtt.datasets.formats import save_annotation
+    from hmtt._io import atomic_write_bytes, atomic_write_text
+    from hmtt.datasets.formats import hmtt_xml, mot
     from hmtt.pipeline import get_tracker, with_low_level
 
     entry = get_tracker(args.tracker)
@@ -108,9 +109,12 @@ def _handle(args: argparse.Namespace) -> int:
     result = with_low_level(out.result, out.low_level)  # LLTs as targets marked level=llt
     # tracks.txt holds the tracker's single-target tracks, not its low-level tracks
     tracks_only = out.result.with_records(r for r in out.result.records if r.kind == Kind.SINGLE)
+    # both serialised before either is written: a writer that fails leaves the previous
+    # run's pair as it was, not a new tracks.txt beside an old tracks.xml
+    txt_data, xml_data = mot.to_text(tracks_only), hmtt_xml.to_bytes(result)
     args.out.mkdir(parents=True, exist_ok=True)
-    save_annotation(tracks_only, txt, format="mot")
-    save_annotation(result, xml, format="hmtt")
+    atomic_write_text(txt, txt_data)
+    atomic_write_bytes(xml, xml_data)
     summary = dict(out.summary, sequence=seq.name, tracks_txt=str(txt), tracks_xml=str(xml))
     if maps is not None:
         if out.class_maps is None:  # a registry entry that says otherwise

@@ -185,3 +185,26 @@ def test_output_problems_fail_before_the_run(tmp_path, capsys, monkeypatch):
     (out / "tracks.xml").mkdir(parents=True)
     assert track.main(["synth:groups:0", "--out", str(out), "--quiet"]) == 1
     assert "is a folder" in capsys.readouterr().err and not (out / "tracks.txt").exists()
+
+
+def test_a_failing_writer_leaves_the_previous_pair_of_outputs(tmp_path, monkeypatch):
+    # tracks.txt was written (renamed into place) before tracks.xml was serialised, so an
+    # XML writer error left a new tracks.txt beside the previous run's tracks.xml
+    from hmtt.datasets.formats import hmtt_xml
+
+    seq = _folder(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "tracks.txt").write_text("previous txt\n")
+    (out / "tracks.xml").write_text("previous xml\n")
+
+    def boom(ann):
+        raise RuntimeError("serialiser crashed")
+
+    monkeypatch.setattr(hmtt_xml, "to_bytes", boom)
+    with pytest.raises(RuntimeError, match="serialiser crashed"):
+        track.main([str(seq), "--out", str(out), "--config", str(_config(tmp_path)),
+                    "--tracker", "llt", "--quiet"])
+    assert (out / "tracks.txt").read_text() == "previous txt\n"
+    assert (out / "tracks.xml").read_text() == "previous xml\n"
+    assert sorted(p.name for p in out.iterdir()) == ["tracks.txt", "tracks.xml"]  # no temp
