@@ -349,7 +349,7 @@ def _csv_rows(metrics: Mapping[str, Any], scores) -> list[tuple]:
     return rows
 
 
-def _write_csv(path: Path, rows: list[tuple]) -> None:
+def _csv_text(rows: list[tuple]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(("scope", "target", "frame", "measure", "value"))
@@ -362,7 +362,7 @@ def _write_csv(path: Path, rows: list[tuple]) -> None:
         elif isinstance(v, float):
             v = repr(v) if math.isfinite(v) else ""
         w.writerow((*r[:4], v))
-    atomic_write_text(path, buf.getvalue())
+    return buf.getvalue()
 
 
 def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, sequence=None,
@@ -412,8 +412,8 @@ def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, seq
     so that it never sits beside other results.
     """
     from hmtt.evaluate import EvalConfig, score
-    from hmtt.reports.html import (FrameCounts, ReportData, input_checksums,
-                                   software_versions, write_report)
+    from hmtt.reports.html import (FrameCounts, ReportData, input_checksums, render_report,
+                                   software_versions)
     from hmtt.reports.recording import write_recording
 
     config = config or EvalConfig()
@@ -447,9 +447,10 @@ def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, seq
     (out / "recording.rrd").unlink(missing_ok=True)  # an earlier run's, whatever follows
     files = {"metrics.json": out / "metrics.json", "metrics.csv": out / "metrics.csv",
              "report.html": out / "report.html"}
-    atomic_write_text(files["metrics.json"],
-                      json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n")
-    _write_csv(files["metrics.csv"], _csv_rows(metrics, scores))
+    # the three files are rendered before any is written: a writer that fails leaves the
+    # previous run's files as they were, not a new metrics.json beside an old report.html
+    texts = {"metrics.json": json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n",
+             "metrics.csv": _csv_text(_csv_rows(metrics, scores))}
     times["metrics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -463,7 +464,9 @@ def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, seq
         events=event_pairs(scores), frame_counts=FrameCounts(frames, series),
         parameters=params, versions=versions, inputs=checks, notes=notes,
         n_frames=len(frames))
-    write_report(files["report.html"], data, figures=figures)
+    texts["report.html"] = render_report(data, figures=figures)
+    for name, text in texts.items():
+        atomic_write_text(files[name], text)
     times["report"] = time.perf_counter() - t0
 
     if recording:

@@ -270,6 +270,29 @@ def test_run_into_an_earlier_run_folder(tmp_path, capsys, monkeypatch):
     assert (out / "metrics.json").read_bytes() == before
 
 
+def test_a_failing_report_leaves_the_previous_runs_files(tmp_path, capsys, monkeypatch):
+    # metrics.json and metrics.csv were renamed into place before report.html was rendered,
+    # so a report that failed left new metrics beside the previous run's report
+    import hmtt.reports.html
+
+    seq, pred = _mot_folder(tmp_path, n=4)
+    out = tmp_path / "out"
+    out.mkdir()
+    previous = {n: f"previous {n}\n" for n in ("metrics.json", "metrics.csv", "report.html")}
+    for n, text in previous.items():
+        (out / n).write_text(text, "utf-8")
+
+    def boom(*a, **k):
+        raise RuntimeError("report renderer crashed")
+
+    monkeypatch.setattr(hmtt.reports.html, "render_report", boom)
+    with pytest.raises(RuntimeError, match="report renderer crashed"):
+        _eval_main(["run", str(seq), "--pred", str(pred), "--out", str(out), "-q",
+                    "--no-recording"])
+    assert {n: (out / n).read_text("utf-8") for n in previous} == previous
+    assert sorted(p.name for p in out.iterdir()) == sorted(previous)  # no temporary file
+
+
 def test_run_lists_renumbering_and_refuses_records_beyond_the_sequence(tmp_path, capsys):
     import shutil
 
