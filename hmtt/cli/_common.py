@@ -11,8 +11,8 @@ from typing import Any, Callable
 from hmtt import __version__
 from hmtt.errors import HmttError
 
-__all__ = ["make_parser", "run", "print_json", "add_common", "without_low_level", "EXIT_OK",
-           "EXIT_FAIL", "EXIT_USAGE"]
+__all__ = ["make_parser", "run", "print_json", "add_common", "without_low_level",
+           "check_out_dir", "EXIT_OK", "EXIT_FAIL", "EXIT_USAGE"]
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -73,6 +73,24 @@ def add_common(p: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
     if json_flag:
         p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def check_out_dir(path, option: str = "--out") -> None:
+    """Fail now, not after the (possibly long) work, when the output folder ``path`` can
+    never be made: it is a file, or the nearest of its existing ancestors is a file."""
+    from pathlib import Path
+
+    out = Path(path)
+    if out.exists():
+        if not out.is_dir():
+            raise HmttError(f"{option} {path}: exists and is not a folder")
+        return
+    for parent in out.absolute().parents:  # the folder to be made under the first that exists
+        if parent.exists():
+            if not parent.is_dir():
+                raise HmttError(f"{option} {path}: {parent} is not a folder, so the output "
+                                "folder cannot be made under it")
+            return
 
 
 def print_json(obj: Any) -> None:

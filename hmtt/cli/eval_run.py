@@ -34,7 +34,7 @@ import numpy as np
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
 from hmtt.cli._common import (UsageError, add_common, add_mot_preprocessing, add_skip_corrupt,
-                              positive_int, print_json)
+                              check_out_dir, positive_int, print_json)
 from hmtt.datasets.spec import SEQUENCE_HELP, SYNTH_SPEC
 from hmtt.errors import HmttError
 
@@ -597,6 +597,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.pred and (getattr(args, "config", None) or getattr(args, "regions", None)):
         raise UsageError("--config and --regions configure the tracker run; with --pred "
                          "nothing is run")
+    check_out_dir(args.out)  # before any work, not after tracking and scoring
     if not args.no_recording:  # before any work, not after scoring
         from hmtt.reports.recording import check_recording_enabled
 

@@ -14,7 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import add_common, add_skip_corrupt, make_parser, print_json, run
+from hmtt.cli._common import (add_common, add_skip_corrupt, check_out_dir, make_parser,
+                              print_json, run)
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import HmttError
 
@@ -98,8 +99,9 @@ def _handle(args: argparse.Namespace) -> int:
     # what would fail only after the (possibly long) run, checked before it
     if maps is not None and not entry.class_maps:
         raise HmttError(f"tracker {args.tracker!r} produces no class maps; drop --save-maps")
-    if args.out.exists() and not args.out.is_dir():
-        raise HmttError(f"--out {args.out}: exists and is not a folder")
+    check_out_dir(args.out)
+    if maps is not None and args.save_maps is not True:
+        check_out_dir(maps, "--save-maps")
     for p in (txt, xml):
         if p.is_dir():
             raise HmttError(f"{p}: is a folder; the output file cannot replace it")

@@ -226,6 +226,25 @@ def test_run_failures_are_clear(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_an_output_folder_that_cannot_be_made_fails_before_the_run(tmp_path, capsys,
+                                                                    monkeypatch):
+    import hmtt.datasets
+
+    def never(*a, **k):  # the sequence must not even be opened, nor the tracker run
+        raise AssertionError("opened the sequence")
+
+    monkeypatch.setattr(hmtt.datasets, "open_sequence", never)
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for argv in (["run", "synth:groups:0", "--out", str(afile)],
+                 ["run", "synth:groups:0", "--out", str(afile / "sub")],
+                 ["demo", "--out", str(afile / "sub")]):
+        assert _eval_main([*argv, "-q", "--no-recording"]) == 1, argv
+        err = capsys.readouterr().err
+        assert f"--out {argv[-1]}: " in err and "not a folder" in err and "Errno" not in err
+    assert afile.read_text() == "keep"
+
+
 def test_compare_command(tmp_path, capsys):
     a = _write_run(tmp_path / "a", {"MOTA": 0.8})
     b = _write_run(tmp_path / "b", {"MOTA": 0.9})

@@ -182,6 +182,16 @@ def test_output_problems_fail_before_the_run(tmp_path, capsys, monkeypatch):
     afile.write_text("keep")
     assert track.main(["synth:groups:0", "--out", str(afile), "--quiet"]) == 1
     assert "not a folder" in capsys.readouterr().err and afile.read_text() == "keep"
+    # a folder under a file, for --out or --save-maps: caught before the run, not by mkdir
+    # after it (a raw "[Errno 20] Not a directory")
+    for extra in (["--out", str(afile / "sub")],
+                  ["--out", str(tmp_path / "o2"), "--save-maps", str(afile / "maps")]):
+        assert track.main(["synth:groups:0", "--quiet", *extra]) == 1
+        err = capsys.readouterr().err
+        assert f"{afile} is not a folder" in err and "Errno" not in err
+    assert track.main(["synth:groups:0", "--out", str(tmp_path / "o2"), "--quiet",
+                       "--save-maps", str(afile)]) == 1
+    assert "--save-maps" in capsys.readouterr().err and afile.read_text() == "keep"
     (out / "tracks.xml").mkdir(parents=True)
     assert track.main(["synth:groups:0", "--out", str(out), "--quiet"]) == 1
     assert "is a folder" in capsys.readouterr().err and not (out / "tracks.txt").exists()
