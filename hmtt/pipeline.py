@@ -139,6 +139,7 @@ class TrackerEntry:
     target: str
     description: str
     class_maps: bool = True  # whether it runs the detection level, so has class maps to keep
+    regions: bool = True  # whether it uses scene regions (ROI, ignore zones): `regions=`
 
     def __call__(self, sequence: Sequence, **kwargs) -> TrackingOutput:
         mod, func = self.target.split(":")
@@ -149,12 +150,13 @@ TRACKERS: dict[str, TrackerEntry] = {}
 
 
 def register_tracker(name: str, target: str, description: str, *,
-                     class_maps: bool = True) -> None:
+                     class_maps: bool = True, regions: bool = True) -> None:
     """Add a tracker to :data:`TRACKERS` (``class_maps``: it produces the detection level's
-    class maps)."""
+    class maps; ``regions``: it uses the scene regions it is given, which the command lines
+    refuse to pass to one that would ignore them)."""
     if ":" not in target:
         raise ValueError(f"tracker target must be 'module:function'. Got {target!r}.")
-    TRACKERS[name] = TrackerEntry(name, target, description, class_maps)
+    TRACKERS[name] = TrackerEntry(name, target, description, class_maps, regions)
 
 
 register_tracker("hmtt", "hmtt.pipeline:run_hmtt",
@@ -163,10 +165,10 @@ register_tracker("llt", "hmtt.pipeline:run_llt",
                  "detection level + low-level Kalman trackers only (§5.3-5.4)")
 register_tracker("pf", "hmtt.pipeline:run_pf",
                  "the particle filter of Chapter 4, initialised from the first frame's ground truth",
-                 class_maps=False)
+                 class_maps=False, regions=False)
 register_tracker("baseline", "hmtt.pipeline:run_baseline",
                  "OpenCV MOG2 background subtraction + SORT-style Kalman/Hungarian tracker",
-                 class_maps=False)
+                 class_maps=False, regions=False)
 
 
 def get_tracker(name: str) -> TrackerEntry:

@@ -605,6 +605,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.pred:
         args.tracker = args.tracker or DEFAULT_TRACKER
         _check_tracker(args.tracker)  # before the (possibly long) sequence opening
+        if getattr(args, "regions", None) is not None:
+            from hmtt.pipeline import get_tracker
+
+            if not getattr(get_tracker(args.tracker), "regions", True):  # they'd be ignored
+                raise HmttError(f"tracker {args.tracker!r} does not use scene regions; drop "
+                                "--regions")
     sequence = open_sequence(args.sequence, skip_corrupt=getattr(args, "skip_corrupt", False))
     gt, gt_path = _load_gt(args, sequence)
     timings: dict[str, float] = {}

@@ -99,6 +99,8 @@ def _handle(args: argparse.Namespace) -> int:
     # what would fail only after the (possibly long) run, checked before it
     if maps is not None and not entry.class_maps:
         raise HmttError(f"tracker {args.tracker!r} produces no class maps; drop --save-maps")
+    if args.regions is not None and not entry.regions:  # it would track the whole image
+        raise HmttError(f"tracker {args.tracker!r} does not use scene regions; drop --regions")
     check_out_dir(args.out)
     if maps is not None and args.save_maps is not True:
         check_out_dir(maps, "--save-maps")

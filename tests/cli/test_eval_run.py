@@ -243,6 +243,13 @@ def test_an_output_folder_that_cannot_be_made_fails_before_the_run(tmp_path, cap
         err = capsys.readouterr().err
         assert f"--out {argv[-1]}: " in err and "not a folder" in err and "Errno" not in err
     assert afile.read_text() == "keep"
+    # scene regions for a tracker that would ignore them: refused before the run
+    regions = tmp_path / "regions.toml"
+    regions.write_text("roi = [[0, 0], [100, 0], [100, 100], [0, 100]]\n")
+    assert _eval_main(["run", "synth:groups:0", "--tracker", "baseline", "--regions",
+                       str(regions), "--out", str(tmp_path / "o"), "-q"]) == 1
+    assert "tracker 'baseline' does not use scene regions" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
 
 
 def test_compare_command(tmp_path, capsys):

@@ -178,6 +178,14 @@ def test_output_problems_fail_before_the_run(tmp_path, capsys, monkeypatch):
     assert track.main(["synth:groups:0", "--out", str(out), "--tracker", "baseline",
                        "--save-maps", "--quiet"]) == 1
     assert "produces no class maps" in capsys.readouterr().err and not out.exists()
+    # a tracker that does not use scene regions: refused, not run on the whole image
+    regions = tmp_path / "regions.toml"
+    regions.write_text("roi = [[0, 0], [100, 0], [100, 100], [0, 100]]\n")
+    for name in ("pf", "baseline"):
+        assert track.main(["synth:groups:0", "--out", str(out), "--tracker", name,
+                           "--regions", str(regions), "--quiet"]) == 1
+        assert (f"tracker {name!r} does not use scene regions; drop --regions"
+                in capsys.readouterr().err) and not out.exists()
     afile = tmp_path / "afile"
     afile.write_text("keep")
     assert track.main(["synth:groups:0", "--out", str(afile), "--quiet"]) == 1
