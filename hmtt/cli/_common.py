@@ -38,6 +38,14 @@ def int_at_least(minimum: int, what: str = "an integer"):
 positive_int = int_at_least(1)
 
 
+def format_choices() -> list[str]:
+    """``choices`` of a format option: the names of :data:`hmtt.datasets.formats.FORMATS`, so
+    that a mistyped one is a usage error naming the option, before any file is read."""
+    from hmtt.datasets.formats import format_names
+
+    return format_names()
+
+
 def add_skip_corrupt(p) -> None:
     """``--skip-corrupt``: open the SEQUENCE leniently (hmtt.datasets.open_sequence)."""
     p.add_argument("--skip-corrupt", action="store_true",

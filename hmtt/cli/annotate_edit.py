@@ -19,8 +19,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import (EXIT_FAIL, EXIT_OK, add_common, add_skip_corrupt, positive_int,
-                              print_json)
+from hmtt.cli._common import (EXIT_FAIL, EXIT_OK, add_common, add_skip_corrupt,
+                              format_choices, positive_int, print_json)
 from hmtt.datasets.spec import SEQUENCE_HELP
 
 __all__ = ["register"]
@@ -42,7 +42,7 @@ def _store(args):
 def _add_store_args(p: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
     p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
                    help="wait this long for another editor's lock (default: fail at once)")
-    p.add_argument("--format", default=None, metavar="FORMAT",
+    p.add_argument("--format", default=None, metavar="FORMAT", choices=format_choices(),
                    help="the file's format (hmtt, caviar, pets, mot, cvat); detected when "
                         "omitted and kept when saving")
     add_common(p, json_flag=json_flag)
@@ -544,13 +544,13 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="GT", help="the annotation file to create")
     p.add_argument("--from", dest="from_file", metavar="FILE", default=None,
                    help="import this ground-truth file (hmtt, caviar, pets, mot, cvat)")
-    p.add_argument("--from-format", default=None, metavar="FORMAT",
+    p.add_argument("--from-format", default=None, metavar="FORMAT", choices=format_choices(),
                    help="format of --from (detected when omitted)")
     p.add_argument("--from-tracker", default=None, metavar="NAME",
                    help="pre-annotate with this tracker")
     p.add_argument("--from-sequence-gt", action="store_true",
                    help="import the sequence's own ground truth")
-    p.add_argument("--format", default=None, metavar="FORMAT",
+    p.add_argument("--format", default=None, metavar="FORMAT", choices=format_choices(),
                    help="format of the new file (default from its name: .xml hmtt, "
                         ".cvat.xml cvat, .caviar.xml caviar ...)")
     p.add_argument("--force", action="store_true", help="replace an existing file (and journal)")
@@ -593,7 +593,8 @@ def register(subparsers) -> None:
     p.add_argument("gt_file", metavar="GT", help="the annotation file")
     p.add_argument("--script", action="store_true", help="print the edits in effect as a script")
     p.add_argument("--events", action="store_true", help="list the events with their numbers")
-    p.add_argument("--format", default=None, metavar="FORMAT", help="the file's format")
+    p.add_argument("--format", default=None, metavar="FORMAT", choices=format_choices(),
+                   help="the file's format")
     add_common(p)
     p.set_defaults(func=_cmd_log)
 
@@ -609,7 +610,8 @@ def register(subparsers) -> None:
                         "(default without --targets: both)")
     p.add_argument("--size", default=None, metavar="WxH",
                    help="image size (default: the annotation's sequence size)")
-    p.add_argument("--format", default=None, metavar="FORMAT", help="the file's format")
+    p.add_argument("--format", default=None, metavar="FORMAT", choices=format_choices(),
+                   help="the file's format")
     add_common(p)
     p.set_defaults(func=_cmd_masks)
 
@@ -626,6 +628,7 @@ def register(subparsers) -> None:
                    help="image size for the outside-image checks when the file has none "
                         "(CAVIAR, MOT)")
     p.add_argument("--strict", action="store_true", help="exit 1 when errors are found")
-    p.add_argument("--format", default=None, metavar="FORMAT", help="the file's format")
+    p.add_argument("--format", default=None, metavar="FORMAT", choices=format_choices(),
+                   help="the file's format")
     add_common(p)
     p.set_defaults(func=_cmd_review)

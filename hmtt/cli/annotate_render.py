@@ -7,7 +7,8 @@ import math
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import EXIT_OK, add_common, add_skip_corrupt, positive_int, print_json
+from hmtt.cli._common import (EXIT_OK, add_common, add_skip_corrupt, format_choices,
+                              positive_int, print_json)
 from hmtt.annotations import Kind
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import AnnotationError, SequenceError
@@ -56,6 +57,7 @@ def register(subparsers) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", metavar="FILE", help="annotation file (hmtt, caviar, pets, mot, cvat)")
     p.add_argument("--from", dest="format", metavar="FORMAT", default=None,
+                   choices=format_choices(),
                    help="format of FILE (default: inferred)")
     p.add_argument("--sequence", required=True, metavar="SEQ",
                    help=f"the frames: {SEQUENCE_HELP}")

@@ -14,7 +14,7 @@ import sys
 import warnings
 
 from hmtt.cli._common import (UsageError, add_common, add_mot_preprocessing, add_skip_corrupt,
-                              make_parser, print_json, run)
+                              format_choices, make_parser, print_json, run)
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import EvaluationError, HmttError
 
@@ -168,8 +168,10 @@ def _add_score(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--gt", required=True, metavar="GT", help="ground-truth file")
     p.add_argument("--pred", required=True, metavar="PRED", help="results file (any tracker)")
-    p.add_argument("--gt-format", metavar="F", help="ground-truth format (default: inferred)")
-    p.add_argument("--pred-format", metavar="F", help="results format (default: inferred)")
+    p.add_argument("--gt-format", metavar="F", choices=format_choices(),
+                   help="ground-truth format (default: inferred)")
+    p.add_argument("--pred-format", metavar="F", choices=format_choices(),
+                   help="results format (default: inferred)")
     p.add_argument("--sequence", metavar="SEQ",
                    help=f"the frames ({SEQUENCE_HELP}): "
                         "gives image size and frame range, checked against both files")

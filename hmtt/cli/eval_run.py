@@ -34,7 +34,7 @@ import numpy as np
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
 from hmtt.cli._common import (UsageError, add_common, add_mot_preprocessing, add_skip_corrupt,
-                              check_out_dir, positive_int, print_json)
+                              check_out_dir, format_choices, positive_int, print_json)
 from hmtt.datasets.spec import SEQUENCE_HELP, SYNTH_SPEC
 from hmtt.errors import HmttError
 
@@ -694,11 +694,13 @@ def register(subparsers) -> None:
     p.add_argument("sequence", metavar="SEQUENCE", help=SEQUENCE_HELP)
     add_skip_corrupt(p)
     p.add_argument("--gt", help="ground-truth file (default: the sequence's own)")
-    p.add_argument("--gt-format", help="ground-truth format (default: from the file)")
+    p.add_argument("--gt-format", choices=format_choices(),
+                   help="ground-truth format (default: from the file)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--tracker", help="tracker to run (default: hmtt)")
     src.add_argument("--pred", help="score this results file instead of running a tracker")
-    p.add_argument("--pred-format", help="results format (default: from the file)")
+    p.add_argument("--pred-format", choices=format_choices(),
+                   help="results format (default: from the file)")
     p.add_argument("--config", type=Path, metavar="FILE",
                    help="TOML configuration of the tracker, as `hmtt-track --config`")
     p.add_argument("--regions", type=Path, metavar="FILE",

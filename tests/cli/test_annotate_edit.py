@@ -61,6 +61,26 @@ def test_help_for_every_subcommand(capsys):
         assert f"usage: hmtt-annotate event {action}" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("argv", [
+    ["init", "{seq}", "--out", "{tmp}/new.xml", "--format", "nope"],
+    ["init", "{seq}", "--out", "{tmp}/new.xml", "--from", "{gt}", "--from-format", "nope"],
+    ["add-target", "{gt}", "9", "--format", "nope"],
+    ["log", "{gt}", "--format", "nope"],
+    ["masks", "{gt}", "--out", "{tmp}/m", "--format", "nope"],
+    ["review", "{gt}", "--format", "nope"],
+    ["render", "{gt}", "--from", "nope", "--sequence", "{seq}", "--out", "{tmp}/r"],
+])
+def test_an_unknown_format_is_a_usage_error_naming_its_option(capsys, gt, seq_dir, tmp_path,
+                                                              argv):
+    # it was exit 1 with "unknown ground-truth format 'nope'", once the command ran
+    before = gt.read_bytes()
+    argv = [a.format(seq=seq_dir, gt=gt, tmp=tmp_path) for a in argv]
+    assert main(argv) == 2
+    option = argv[argv.index("nope") - 1]
+    assert f"argument {option}: invalid choice: 'nope'" in capsys.readouterr().err
+    assert gt.read_bytes() == before and not (tmp_path / "new.xml").exists()
+
+
 def test_init_records_sequence_and_refuses_overwrite(capsys, gt, seq_dir):
     ann = load_annotation(gt)
     assert (ann.sequence.width, ann.sequence.height, ann.sequence.n_frames) == (160, 80, 12)

@@ -103,3 +103,20 @@ def test_every_subcommand_is_registered(capsys):
     out = capsys.readouterr().out
     for sub in ("score", "run", "demo", "compare"):
         assert f"    {sub} " in out, sub
+
+
+@pytest.mark.parametrize("option", ["--gt-format", "--pred-format"])
+@pytest.mark.parametrize("command", ["score", "run"])
+def test_an_unknown_format_is_a_usage_error_naming_its_option(tmp_path, capsys, command,
+                                                              option):
+    # it was exit 1 with "unknown ground-truth format 'nope'" for the results file too,
+    # raised only when the file was loaded
+    gt = tmp_path / "gt.txt"
+    gt.write_text("1,1,10,10,20,40,1,-1,-1,-1\n")
+    argv = (["score"] if command == "score" else ["run", "synth:groups:0", "--out",
+                                                   str(tmp_path / "o")])
+    argv += ["--gt", str(gt), "--pred", str(gt), option, "nope", "-q"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"argument {option}: invalid choice: 'nope'" in err and "'mot'" in err
+    assert not (tmp_path / "o").exists()
