@@ -513,7 +513,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
     if not run_dirs:
         raise HmttError("compare needs at least one run folder.")
     if names is not None and len(names) != len(run_dirs):
-        raise HmttError(f"--names gives {len(names)} names for {len(run_dirs)} run folders.")
+        raise UsageError(f"--names gives {len(names)} names for {len(run_dirs)} run folders.")
     runs = []
     for i, d in enumerate(run_dirs):
         path = Path(d) / "metrics.json"
@@ -535,7 +535,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
         runs.append(RunSummary(name, str(d), {k: v for k, v in metrics.items() if k != "run"}))
     seen = [r.name for r in runs]
     if len(set(seen)) != len(seen):
-        raise HmttError(f"run names must differ (got {seen}); pass --names.")
+        raise UsageError(f"run names must differ (got {seen}); pass --names.")
     out = Path(out_dir)
     if (out / "metrics.json").is_file():  # one of the runs, or another run's folder
         raise UsageError(f"--out {out_dir} is an `hmtt-eval run` folder (it has metrics.json): "

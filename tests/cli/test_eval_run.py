@@ -260,6 +260,15 @@ def test_compare_command(tmp_path, capsys):
     assert [r["name"] for r in info["runs"]] == ["a", "b"]
     assert (tmp_path / "c" / "report.html").is_file()
     assert _eval_main(["compare", str(tmp_path / "missing"), "--out", str(tmp_path / "c")]) == 1
+    # options that do not fit the folders are usage errors (exit 2), as for argparse's own
+    capsys.readouterr()
+    assert _eval_main(["compare", str(a), str(b), "--names", "x", "--out",
+                       str(tmp_path / "d")]) == 2
+    assert "--names gives 1 names for 2 run folders" in capsys.readouterr().err
+    assert _eval_main(["compare", str(a), str(b), "--names", "x", "x", "--out",
+                       str(tmp_path / "d")]) == 2
+    assert "run names must differ" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
 
 
 def test_compare_refuses_a_run_folder_and_draws_dollar_names(tmp_path, capsys):
