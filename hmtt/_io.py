@@ -4,7 +4,8 @@ A reader (or a process killed mid-write) sees either the old file or the new one
 partial file.
 
 The folder of the file must exist: a missing one is a :class:`FileNotFoundError` naming it
-(a mistyped output path must not leave a new folder tree behind). Callers that write into
+(a mistyped output path must not leave a new folder tree behind); a path that is a folder
+is an :class:`IsADirectoryError` naming it, before anything is written. Callers that write into
 a folder of their own making create it themselves, or pass ``parents=True``.
 """
 
@@ -42,6 +43,9 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb", *,
         raise ValueError(f"mode must be 'wb' or 'w'. Got {mode!r}.")
     target = Path(path)
     _parent(target, parents)
+    if target.is_dir():  # checked before writing: os.replace would fail only at the end,
+        # naming the temporary file
+        raise IsADirectoryError(f"cannot write {target}: it is a folder")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         # mkstemp makes the file private (0600); a written file gets the usual 0666 & ~umask

@@ -72,6 +72,19 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path):
     assert sha256_file(p) == hashlib.sha256(b"old").hexdigest()
 
 
+def test_atomic_write_to_a_folder_names_it_and_writes_nothing(tmp_path):
+    # it failed in os.replace after the whole write: "[Errno 21] Is a directory:
+    # '.../.out.xml.k2j3.tmp' -> 'out.xml'", naming the temporary file
+    folder = tmp_path / "out.xml"
+    folder.mkdir()
+    written = []
+    with pytest.raises(IsADirectoryError, match=f"cannot write {folder}: it is a folder"):
+        with atomic_open(folder, "w", encoding="utf-8") as fh:
+            written.append(fh.write("data"))
+    assert written == [] and sorted(os.listdir(tmp_path)) == ["out.xml"]
+    assert list(folder.iterdir()) == []
+
+
 def test_atomic_write_respects_umask(tmp_path):
     old = os.umask(0o022)
     try:
