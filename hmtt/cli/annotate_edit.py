@@ -471,6 +471,10 @@ def _cmd_masks(args) -> int:
     width = height = None
     if args.size:
         width, height = _size(args.size)
+    elif not (ann.sequence.width and ann.sequence.height):  # CAVIAR, PETS, MOT: no size
+        from hmtt.errors import AnnotationError
+
+        raise AnnotationError(f"{args.gt_file}: the file gives no image size; pass --size WxH")
     from hmtt.annotations import Kind
 
     if args.kind is not None:

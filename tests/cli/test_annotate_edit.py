@@ -444,3 +444,15 @@ def test_a_propagation_that_proposes_nothing_is_not_journalled(capsys, gt):
     code, out, _ = run(capsys, "propagate", gt, 1, 0, 5, "--json")
     assert json.loads(out)["entry"] is None and json.loads(out)["changes"] == "no change"
     assert len(journal_path(gt).read_text().splitlines()) == n
+
+
+def test_masks_of_a_file_without_image_size_names_the_size_option(capsys, tmp_path):
+    # a MOTChallenge (or CAVIAR, PETS) file gives no image size: the error said "give the
+    # width and height", naming neither the file nor the option that does it
+    gt = tmp_path / "gt.txt"
+    gt.write_text("1,1,10,10,20,40,1,-1,-1,-1\n")
+    code, _, err = run(capsys, "masks", gt, "--out", tmp_path / "m")
+    assert code == 1 and f"{gt}: the file gives no image size; pass --size WxH" in err
+    assert not (tmp_path / "m").exists()
+    assert run(capsys, "masks", gt, "--out", tmp_path / "m", "--size", "64x64")[0] == 0
+    assert len(list((tmp_path / "m").rglob("*.png"))) == 2
