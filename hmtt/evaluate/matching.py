@@ -246,8 +246,11 @@ def _check_inputs(gt: Annotation, pred: Annotation, gt_recs: tuple, pred_recs: t
         warnings.warn("the result has no records: every ground-truth record is a miss.",
                       EvaluationWarning, stacklevel=3)
     else:
-        g0, g1 = gt_recs[0].frame, gt_recs[-1].frame
-        p0, p1 = pred_recs[0].frame, pred_recs[-1].frame
+        # the files' frame ranges, both kinds: a question of sequence and numbering. The
+        # scored kind alone can miss by a real tracking error (a group tracker only where
+        # the annotated group is not), a result to score, not a wrong file.
+        g0, g1 = gt.records[0].frame, gt.records[-1].frame
+        p0, p1 = pred.records[0].frame, pred.records[-1].frame
         if p1 < g0 or p0 > g1:
             raise EvaluationError(f"the result's frames {p0}..{p1} and the ground truth's frames "
                                   f"{g0}..{g1} do not overlap: a result for another sequence, or "

@@ -94,6 +94,20 @@ def test_disjoint_frame_ranges_are_an_error():
         score(ann([rec(f, 1) for f in range(1, 5)]), ann([rec(f, 1) for f in range(10, 15)]))
 
 
+def test_groups_in_disjoint_frames_of_overlapping_files_are_scored():
+    # CAVIAR: the annotated group walks in frames 0-23, the tracker's group tracker is a
+    # false one during a crossing in frames 254-306. The files overlap (the people), so it
+    # is a (bad) result for this sequence, not another sequence's: scored, not refused
+    people = [rec(f, 1) for f in range(0, 40)]
+    gt = ann(people + [rec(f, 0, (0, 0, 30, 40), kind=Kind.GROUP) for f in range(0, 5)])
+    pred = ann(people + [rec(f, 9, (0, 0, 30, 40), kind=Kind.GROUP) for f in range(30, 33)])
+    s = score(gt, pred, EvalConfig(kind=Kind.GROUP))
+    assert (s.clear.TP, s.clear.FN, s.clear.FP) == (0, 5, 3)
+    with pytest.raises(EvaluationError, match="do not overlap"):  # files that do not overlap
+        score(gt, ann([rec(f, 9, kind=Kind.GROUP) for f in range(50, 53)]),
+              EvalConfig(kind=Kind.GROUP))
+
+
 def test_different_but_overlapping_frame_ranges_are_scored():
     s = score(ann([rec(f, 1) for f in range(1, 6)]), ann([rec(f, 1) for f in range(3, 9)]))
     assert (s.clear.TP, s.clear.FN, s.clear.FP) == (3, 2, 3)
