@@ -597,6 +597,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.pred and (getattr(args, "config", None) or getattr(args, "regions", None)):
         raise UsageError("--config and --regions configure the tracker run; with --pred "
                          "nothing is run")
+    for fmt, path in (("--gt-format", "gt"), ("--pred-format", "pred")):
+        if getattr(args, path) is None and getattr(args, f"{path}_format", None) is not None:
+            raise UsageError(f"{fmt} names the format of --{path}, and no --{path} is given")
     check_out_dir(args.out)  # before any work, not after tracking and scoring
     if not args.no_recording:  # before any work, not after scoring
         from hmtt.reports.recording import check_recording_enabled

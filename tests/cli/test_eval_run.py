@@ -417,6 +417,11 @@ def test_run_takes_the_trackers_config(tmp_path, capsys):
     assert _eval_main(["run", spec, "--pred", str(out / "metrics.json"), "--config", str(cfg),
                        "--out", str(out), "-q"]) == 2  # nothing to configure
     assert "nothing is run" in capsys.readouterr().err
+    # a format for a file not given was ignored (the sequence's own truth, the tracker run)
+    for opt, fmt in (("--gt-format", "mot"), ("--pred-format", "hmtt")):
+        assert _eval_main(["run", spec, opt, fmt, "--out", str(tmp_path / "o2"), "-q"]) == 2
+        assert f"{opt} names the format of --" in capsys.readouterr().err
+    assert not (tmp_path / "o2").exists()
 
 
 def test_hmtt_run_outputs_are_byte_identical(tmp_path):
