@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Iterable
 
-from hmtt._io import atomic_write_bytes, atomic_write_text
+from hmtt._io import atomic_write_bytes
 
 __all__ = ["THESIS_TABLE_6_1_LINES", "THESIS_TABLE_6_2_LINES", "THESIS_TABLE_6_3_LINES",
            "THESIS_QUOTES", "thesis_tables", "plot_lost_samples", "plot_series", "render_html",
@@ -346,6 +346,9 @@ def render_html(result: dict, figures: dict[str, bytes] | None = None, *,
 def write_report(result: dict, out_dir: str | os.PathLike[str]) -> dict[str, Path]:
     """Write ``results.json``, the PNG figures and ``pf_report.html`` into ``out_dir``.
 
+    Every file is built in memory before any is written (each then atomically): a figure,
+    JSON or HTML step that fails leaves a previous report in ``out_dir`` as it was.
+
     Returns
     -------
     dict name → path of every file written.
@@ -353,7 +356,6 @@ def write_report(result: dict, out_dir: str | os.PathLike[str]) -> dict[str, Pat
     from hmtt.reports.html import software_versions
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     figures = {"fig_6_2": plot_lost_samples(result)}
     if {"full", "no-normalisation"} <= set(result["runs"]):
         figures["samples"] = plot_series(result, "samples", ("full", "no-normalisation"),
@@ -362,15 +364,17 @@ def write_report(result: dict, out_dir: str | os.PathLike[str]) -> dict[str, Pat
                                                                   "no-normalisation") if c in result["runs"]],
                                     ylabel="normalised error", title="error",
                                     hline=result["config"]["lost_threshold"])
+    # name → (file name, bytes), all rendered before any is written: a step that fails
+    # leaves the previous run's files as they were, not new figures beside an old report
+    files: dict[str, tuple[str, bytes]] = {
+        name: (f"{name}.png", data) for name, data in figures.items()}
+    files["results"] = ("results.json", (json.dumps(json_clean(result), indent=1, sort_keys=True,
+                                                    allow_nan=False) + "\n").encode("utf-8"))
+    files["report"] = ("pf_report.html",
+                       render_html(result, figures, versions=software_versions()).encode("utf-8"))
+    out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
-    for name, data in figures.items():
-        p = out / f"{name}.png"
-        atomic_write_bytes(p, data)
-        paths[name] = p
-    p = out / "results.json"
-    atomic_write_text(p, json.dumps(json_clean(result), indent=1, sort_keys=True, allow_nan=False) + "\n")
-    paths["results"] = p
-    p = out / "pf_report.html"
-    atomic_write_text(p, render_html(result, figures, versions=software_versions()))
-    paths["report"] = p
+    for name, (file_name, data) in files.items():
+        paths[name] = out / file_name
+        atomic_write_bytes(paths[name], data)
     return paths

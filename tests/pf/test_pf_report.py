@@ -108,3 +108,24 @@ def test_wired_as_hmtt_eval_subcommand(tmp_path, capsys):
                  "4", "--conditions", "full", "--quiet", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["config"]["n_frames"] == 4
     assert main(["pf-experiment", "--help"]) == 0
+
+
+def test_a_failing_report_leaves_the_previous_reports_files(small_result, tmp_path,
+                                                            monkeypatch):
+    # the PNG figures and results.json were renamed into place before pf_report.html was
+    # rendered, so a report that failed left new figures beside the previous run's report
+    out = tmp_path / "out"
+    out.mkdir()
+    previous = {n: f"previous {n}\n" for n in ("fig_6_2.png", "samples.png", "errors.png",
+                                               "results.json", "pf_report.html")}
+    for n, text in previous.items():
+        (out / n).write_text(text, "utf-8")
+
+    def boom(*a, **k):
+        raise RuntimeError("report renderer crashed")
+
+    monkeypatch.setattr(pf_report, "render_html", boom)
+    with pytest.raises(RuntimeError, match="report renderer crashed"):
+        pf_report.write_report(small_result, out)
+    assert {n: (out / n).read_text("utf-8") for n in previous} == previous
+    assert sorted(p.name for p in out.iterdir()) == sorted(previous)  # no temporary file
