@@ -39,7 +39,7 @@ from hmtt.datasets.spec import SEQUENCE_HELP, SYNTH_SPEC
 from hmtt.errors import HmttError
 
 __all__ = ["register", "available_trackers", "DEFAULT_TRACKER",
-           "evaluate_run", "RunOutputs", "compare_runs", "target_errors", "identity_tracks", "frame_count_series", "event_pairs",
+           "evaluate_run", "RunOutputs", "compare_runs", "build_comparison", "target_errors", "identity_tracks", "frame_count_series", "event_pairs",
            "thesis_tables", "DEMO_SEQUENCE"]
 
 DEMO_SEQUENCE = "synth:groups"
@@ -503,12 +503,13 @@ def _split_llt(result: Annotation, layers, config):
 
 # --------------------------------------------------------------------------- compare
 
-def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
-                 names: Sequence[str] | None = None, title: str = "hmtt comparison") -> dict:
-    """Read each run folder's ``metrics.json`` and write ``report.html`` (side by side)
-    and ``comparison.csv`` (one row per run, one column per scalar measure) into
-    ``out_dir``. Returns ``{"runs": [...], "files": {...}}``."""
-    from hmtt.reports.html import RunSummary, flatten_metrics, write_comparison
+def build_comparison(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
+                     names: Sequence[str] | None = None,
+                     title: str = "hmtt comparison") -> tuple[list[dict], dict[str, str]]:
+    """What :func:`compare_runs` writes, rendered and nothing written: ``(runs, texts)``,
+    ``runs`` as in its result and ``texts`` ``{"report.html": ..., "comparison.csv": ...}``.
+    Every check on the run folders and on ``out_dir`` is made here."""
+    from hmtt.reports.html import RunSummary, flatten_metrics, render_comparison
 
     if not run_dirs:
         raise HmttError("compare needs at least one run folder.")
@@ -540,8 +541,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
     if (out / "metrics.json").is_file():  # one of the runs, or another run's folder
         raise UsageError(f"--out {out_dir} is an `hmtt-eval run` folder (it has metrics.json): "
                          "the comparison would overwrite its report.html; give another folder.")
-    out.mkdir(parents=True, exist_ok=True)
-    report = write_comparison(out / "report.html", runs, title=title)
+    texts = {"report.html": render_comparison(runs, title=title)}
     flats = []
     for r in runs:
         d: dict[str, object] = {}
@@ -554,9 +554,24 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
     w.writerow(("run", *cols))
     for r, d in zip(runs, flats):
         w.writerow((r.name, *("" if d.get(c) is None else d.get(c) for c in cols)))
-    atomic_write_text(out / "comparison.csv", buf.getvalue())
-    return {"runs": [{"name": r.name, "folder": r.location} for r in runs],
-            "files": {"report.html": str(report), "comparison.csv": str(out / "comparison.csv")}}
+    texts["comparison.csv"] = buf.getvalue()
+    return [{"name": r.name, "folder": r.location} for r in runs], texts
+
+
+def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
+                 names: Sequence[str] | None = None, title: str = "hmtt comparison") -> dict:
+    """Read each run folder's ``metrics.json`` and write ``report.html`` (side by side)
+    and ``comparison.csv`` (one row per run, one column per scalar measure) into
+    ``out_dir``. Returns ``{"runs": [...], "files": {...}}``."""
+    # both rendered before either is written: a step that fails leaves the previous
+    # comparison as it was, not a new report.html beside an old comparison.csv
+    runs, texts = build_comparison(run_dirs, out_dir, names=names, title=title)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = {name: out / name for name in texts}
+    for name, text in texts.items():
+        atomic_write_text(files[name], text)
+    return {"runs": runs, "files": {name: str(path) for name, path in files.items()}}
 
 
 # --------------------------------------------------------------------------- commands

@@ -106,6 +106,27 @@ def test_compare_bad_input(tmp_path):
     eval_run.compare_runs([a, b], tmp_path / "o", names=["p", "q"])
 
 
+def test_a_failing_comparison_csv_leaves_the_previous_comparison(tmp_path, monkeypatch):
+    # report.html was renamed into place before comparison.csv was built, so a CSV step
+    # that failed left a new report beside the previous comparison's comparison.csv
+    a = _write_run(tmp_path / "a", {"MOTA": 0.8})
+    b = _write_run(tmp_path / "b", {"MOTA": 0.5})
+    out = tmp_path / "cmp"
+    out.mkdir()
+    previous = {n: f"previous {n}\n" for n in ("report.html", "comparison.csv")}
+    for n, text in previous.items():
+        (out / n).write_text(text, "utf-8")
+
+    def boom(*a, **k):
+        raise RuntimeError("csv writer crashed")
+
+    monkeypatch.setattr(eval_run.csv, "writer", boom)
+    with pytest.raises(RuntimeError, match="csv writer crashed"):
+        eval_run.compare_runs([a, b], out)
+    assert {n: (out / n).read_text("utf-8") for n in previous} == previous
+    assert sorted(p.name for p in out.iterdir()) == sorted(previous)  # no temporary file
+
+
 def test_tracker_names_come_from_the_pipeline_registry(monkeypatch):
     from hmtt import pipeline
 
