@@ -6,8 +6,8 @@ trackers / configurations to compare (the hierarchical tracker, its Table 6.7 ab
 particle filter of Chapter 4, the MOG2 + SORT baseline …). The command runs each tracker on
 each sequence through the machinery of ``hmtt-eval run`` (:func:`hmtt.cli.eval_run.evaluate_run`:
 one folder per pair with ``metrics.json``, ``metrics.csv``, ``report.html``, optionally
-``recording.rrd``), compares the runs of each sequence with
-:func:`hmtt.cli.eval_run.compare_runs`, and writes into ``DIR``:
+``recording.rrd``), compares the runs of each sequence as
+:func:`hmtt.cli.eval_run.compare_runs` does, and writes into ``DIR``:
 
 * ``report.html`` — the comparison (per sequence and tracker: MOTA, IDF1, HOTA, permanently
   and temporarily broken IDs, position error, frames per second), the best value per metric
@@ -742,21 +742,29 @@ def _csv_value(v) -> object:
 
 def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str = "") -> None:
     """``comparison.csv``, ``comparison.json``, the per-sequence ``hmtt-eval compare``
-    reports and ``report.html`` of a benchmark."""
-    from hmtt.cli.eval_run import compare_runs
-    from hmtt.reports.benchmark import BenchmarkReport, write_benchmark_report
+    reports and ``report.html`` of a benchmark.
+
+    Every file is rendered before any is written (or an earlier benchmark's per-sequence
+    comparison removed): a step that fails leaves the previous benchmark's comparison in
+    the folder as it was, not a new ``comparison.csv`` beside an old ``report.html``.
+    """
+    from hmtt.cli.eval_run import build_comparison
+    from hmtt.reports.benchmark import BenchmarkReport, render_benchmark_report
 
     out, suite = result.out_dir, result.suite
     seq_reports: dict[str, str] = {}
+    texts: dict[Path, str] = {}  # every file of the comparison, in the order written
+    stale: list[Path] = []  # an earlier benchmark's comparison of a sequence with no run now
     for s in suite.sequences:
         ok = [r for r in result.rows if r.sequence == s.name and r.status == "ok"]
         folder = out / "sequences" / s.name
         if not ok:  # nothing to compare: no stale comparison of an earlier benchmark either
-            for stale in ("report.html", "comparison.csv"):
-                (folder / stale).unlink(missing_ok=True)
+            stale += [folder / "report.html", folder / "comparison.csv"]
             continue
-        compare_runs([r.folder for r in ok], folder, names=[r.tracker for r in ok],
-                     title=f"{suite.title}: {s.name}")
+        _, seq_texts = build_comparison([r.folder for r in ok], folder,
+                                        names=[r.tracker for r in ok],
+                                        title=f"{suite.title}: {s.name}")
+        texts.update({folder / name: text for name, text in seq_texts.items()})
         seq_reports[s.name] = (folder / "report.html").relative_to(out).as_posix()
     best = best_per_metric(result.rows)
     wl = wins_and_losses(result.rows, suite.reference, suite.compare_with)
@@ -768,7 +776,7 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
         w.writerow([_csv_value(d[c]) for c in _CSV_COLUMNS])
     files = {"comparison.csv": out / "comparison.csv", "comparison.json": out / "comparison.json",
              "report.html": out / "report.html"}
-    atomic_write_text(files["comparison.csv"], buf.getvalue())
+    texts[files["comparison.csv"]] = buf.getvalue()
     doc = {
         "title": suite.title, "suite": str(suite.path), "command": command,
         "reference": suite.reference, "shared_data": str(suite.shared_data),
@@ -788,8 +796,8 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
         "best": best, "wins_and_losses": wl, "sequence_reports": seq_reports,
         "evaluation": _plain_config(suite.evaluation),
     }
-    atomic_write_text(files["comparison.json"],
-                      json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    texts[files["comparison.json"]] = json.dumps(doc, indent=2, sort_keys=True,
+                                                 allow_nan=False) + "\n"
     report = BenchmarkReport(
         title=suite.title, command=command, suite=str(suite.path), reference=suite.reference,
         metrics=[(m.key, m.label, m.higher_better, m.description) for m in METRICS],
@@ -800,7 +808,12 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
         evaluation=_plain_config(suite.evaluation),
         versus={seq: d["versus"] for seq, d in wl["sequences"].items()},
         compare_with=None if suite.compare_with is None else list(suite.compare_with))
-    write_benchmark_report(files["report.html"], report, figures=figures)
+    texts[files["report.html"]] = render_benchmark_report(report, figures=figures)
+    for path in stale:
+        path.unlink(missing_ok=True)
+    for path, text in texts.items():
+        path.parent.mkdir(parents=True, exist_ok=True)  # sequences/NAME of a comparison
+        atomic_write_text(path, text)
     result.files = files
 
 

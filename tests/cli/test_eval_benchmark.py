@@ -257,6 +257,35 @@ def test_resume_reuses_finished_runs(bench, tmp_path):
     assert "--resume" in doc["command"]
 
 
+def test_a_failing_report_leaves_the_previous_comparison(bench, tmp_path, monkeypatch):
+    # comparison.csv, comparison.json and the per-sequence comparisons were renamed into
+    # place before report.html was rendered, so a report that failed left the new
+    # benchmark's tables beside the previous benchmark's report.html
+    import shutil
+
+    import hmtt.reports.benchmark
+
+    out = tmp_path / "out"
+    shutil.copytree(bench["out"], out)
+    names = ["report.html", "comparison.csv", "comparison.json",
+             "sequences/folder/report.html", "sequences/folder/comparison.csv"]
+    previous = {n: f"previous {n}\n" for n in names}
+    for n, text in previous.items():
+        (out / n).write_text(text, "utf-8")
+    listing = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+
+    def boom(*a, **k):
+        raise RuntimeError("report renderer crashed")
+
+    monkeypatch.setattr(hmtt.reports.benchmark, "render_benchmark_report", boom)
+    with pytest.raises(RuntimeError, match="report renderer crashed"):
+        main(["benchmark", "--suite", str(bench["base"] / "suite.toml"), "--out", str(out),
+              "--trackers", "baseline", "--sequences", "folder", "--resume", "--quiet",
+              "--no-figures", "--shared-data", str(tmp_path)])
+    assert {n: (out / n).read_text("utf-8") for n in previous} == previous
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == listing  # no temp
+
+
 def test_unknown_selection_names(bench, capsys):
     rc = main(["benchmark", "--suite", str(bench["base"] / "suite.toml"),
                "--out", str(bench["base"] / "x"), "--trackers", "nope"])
