@@ -97,6 +97,10 @@ def export_masks(ann: Annotation, out_dir: str | Path, *, width: int | None = No
                  quiet: bool = True) -> dict:
     """Write the two mask sets; returns the index (also written as ``index.json``).
 
+    Every mask PNG and the index are built in memory before any file is written (each
+    then atomically): a record whose region cannot be read (a missing mask file, no
+    region) leaves a previous export in ``out_dir`` as it was.
+
     Parameters
     ----------
     width, height : int, optional
@@ -116,17 +120,23 @@ def export_masks(ann: Annotation, out_dir: str | Path, *, width: int | None = No
             if r.kind in kinds and (want is None or r.target_id in want)
             and (frames is None or frames[0] <= r.frame <= frames[1])]
     files = []
+    # every PNG encoded before any is written: a record that fails leaves the previous
+    # export as it was, not new masks of the records before it beside an old index.json
+    pngs: dict[Path, bytes] = {}
     for r in progress(recs, total=len(recs), desc="masks", quiet=quiet, unit="record"):
         full, vis = record_masks(r, W, H, base_dir=base_dir)
         entry = {"frame": r.frame, "target": r.target_id, "kind": r.kind.value}
         for which, m in (("full", full), ("visible", vis)):
             p = mask_path(out, which, r)
-            p.parent.mkdir(parents=True, exist_ok=True)  # OUT and its per-target folders
-            atomic_write_bytes(p, _png(m, W, H))
+            pngs[p] = _png(m, W, H)
             entry[which] = str(p.relative_to(out))
             entry[f"{which}_pixels"] = m.area
         files.append(entry)
     index = {"width": W, "height": H, "sequence": ann.sequence.name, "records": files}
+    index_text = json.dumps(index, indent=1, sort_keys=True) + "\n"
+    for p, data in pngs.items():
+        p.parent.mkdir(parents=True, exist_ok=True)  # OUT and its per-target folders
+        atomic_write_bytes(p, data)
     out.mkdir(parents=True, exist_ok=True)  # also when no record was selected
-    atomic_write_text(out / "index.json", json.dumps(index, indent=1, sort_keys=True) + "\n")
+    atomic_write_text(out / "index.json", index_text)
     return index

@@ -98,3 +98,27 @@ def test_mask_export_samples_every_shape_at_pixel_centres(tmp_path):
     full, vis = record_masks(rec, 100, 80, base_dir=tmp_path)
     assert full.bounding_box() == Box(30, 40, 4, 2) and full.area == 8
     assert vis.bounding_box() == Box(32, 40, 2, 2) and vis.area == 4
+
+
+def test_a_record_that_fails_leaves_the_previous_export(tmp_path):
+    # each record's PNGs were renamed into place before the next record's masks were built,
+    # so a record whose mask file is missing left new masks of the records before it
+    # beside the previous export's index.json
+    import pytest
+
+    from hmtt.errors import AnnotationError
+
+    out = tmp_path / "m"
+    previous = {n: f"previous {n}\n".encode() for n in ("index.json", "full/t0001/000000.png",
+                                                        "visible/t0001/000000.png")}
+    for n, data in previous.items():
+        (out / n).parent.mkdir(parents=True, exist_ok=True)
+        (out / n).write_bytes(data)
+    listing = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    ann = Annotation(SEQ, records=(TargetRecord(0, 1, box=Box(10, 10, 20, 20)),
+                                   TargetRecord(1, 1, box=Box(10, 10, 20, 20),
+                                                mask_file="missing.png")))
+    with pytest.raises(AnnotationError, match="missing.png: mask file not found"):
+        export_masks(ann, out, base_dir=tmp_path)
+    assert {n: (out / n).read_bytes() for n in previous} == previous
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == listing  # no new file
