@@ -19,7 +19,7 @@ from hmtt.cli._common import (add_common, add_skip_corrupt, check_out_dir, make_
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import HmttError
 
-__all__ = ["build_parser", "main", "write_class_maps"]
+__all__ = ["build_parser", "main", "encode_class_maps", "write_class_maps"]
 
 DESCRIPTION = f"""Run a multiple-target tracker on a sequence and write its tracks.
 
@@ -65,25 +65,38 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def write_class_maps(class_maps, out_dir: Path) -> int:
-    """Write ``{frame number: (H, W) uint8 class map}`` as ``classmap_NNNNNN.png`` coloured
-    per class (Fig. 5.15a). Returns the number of files written."""
+def encode_class_maps(class_maps) -> dict[str, bytes]:
+    """``{frame number: (H, W) uint8 class map}`` as ``{"classmap_NNNNNN.png": PNG bytes}``
+    coloured per class (Fig. 5.15a), in frame order; nothing written."""
     import cv2
     import numpy as np
 
-    from hmtt._io import atomic_write_bytes
     from hmtt.detection.segmentation import colourise
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    n = 0
+    pngs = {}
     for number in sorted(class_maps):
         rgb = colourise(np.asarray(class_maps[number]))
         ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
         if not ok:
             raise HmttError(f"frame {number}: PNG encoding of the class map failed")
-        atomic_write_bytes(out_dir / f"classmap_{number:06d}.png", buf.tobytes())
-        n += 1
-    return n
+        pngs[f"classmap_{number:06d}.png"] = buf.tobytes()
+    return pngs
+
+
+def _write_pngs(pngs: dict[str, bytes], out_dir: Path) -> int:
+    from hmtt._io import atomic_write_bytes
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name, data in pngs.items():
+        atomic_write_bytes(out_dir / name, data)
+    return len(pngs)
+
+
+def write_class_maps(class_maps, out_dir: Path) -> int:
+    """Write ``{frame number: (H, W) uint8 class map}`` as ``classmap_NNNNNN.png`` coloured
+    per class (Fig. 5.15a), all encoded before any is written. Returns the number of files
+    written."""
+    return _write_pngs(encode_class_maps(class_maps), out_dir)
 
 
 def _handle(args: argparse.Namespace) -> int:
@@ -113,18 +126,22 @@ def _handle(args: argparse.Namespace) -> int:
     result = with_low_level(out.result, out.low_level)  # LLTs as targets marked level=llt
     # tracks.txt holds the tracker's single-target tracks, not its low-level tracks
     tracks_only = out.result.with_records(r for r in out.result.records if r.kind == Kind.SINGLE)
-    # both serialised before either is written: a writer that fails leaves the previous
-    # run's pair as it was, not a new tracks.txt beside an old tracks.xml
+    # all serialised before any is written (the class maps too): a writer that fails
+    # leaves the previous run's files as they were, not a new tracks.txt beside an old
+    # tracks.xml or new tracks beside old class maps
     txt_data, xml_data = mot.to_text(tracks_only), hmtt_xml.to_bytes(result)
+    pngs = None
+    if maps is not None:
+        if out.class_maps is None:  # a registry entry that says otherwise
+            raise HmttError(f"tracker {args.tracker!r} produced no class maps")
+        pngs = encode_class_maps(out.class_maps)
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(txt, txt_data)
     atomic_write_bytes(xml, xml_data)
     summary = dict(out.summary, sequence=seq.name, tracks_txt=str(txt), tracks_xml=str(xml))
-    if maps is not None:
-        if out.class_maps is None:  # a registry entry that says otherwise
-            raise HmttError(f"tracker {args.tracker!r} produced no class maps")
+    if pngs is not None:
         summary["class_maps"] = str(maps)
-        summary["class_map_files"] = write_class_maps(out.class_maps, maps)
+        summary["class_map_files"] = _write_pngs(pngs, maps)
     if args.json:
         print_json(summary)
     elif not args.quiet:

@@ -226,3 +226,28 @@ def test_a_failing_writer_leaves_the_previous_pair_of_outputs(tmp_path, monkeypa
     assert (out / "tracks.txt").read_text() == "previous txt\n"
     assert (out / "tracks.xml").read_text() == "previous xml\n"
     assert sorted(p.name for p in out.iterdir()) == ["tracks.txt", "tracks.xml"]  # no temp
+
+
+def test_a_failing_class_map_leaves_the_previous_outputs(tmp_path, monkeypatch):
+    # tracks.txt and tracks.xml were renamed into place before the class maps were encoded,
+    # so a class map that failed left new tracks beside the previous run's class maps
+    import hmtt.detection.segmentation
+
+    seq = _folder(tmp_path)
+    out = tmp_path / "out"
+    previous = {n: f"previous {n}\n".encode() for n in ("tracks.txt", "tracks.xml",
+                                                        "classmaps/classmap_000005.png")}
+    for n, data in previous.items():
+        (out / n).parent.mkdir(parents=True, exist_ok=True)
+        (out / n).write_bytes(data)
+
+    def boom(*a, **k):
+        raise RuntimeError("colouring crashed")
+
+    monkeypatch.setattr(hmtt.detection.segmentation, "colourise", boom)
+    with pytest.raises(RuntimeError, match="colouring crashed"):
+        track.main([str(seq), "--out", str(out), "--config", str(_config(tmp_path)),
+                    "--tracker", "llt", "--quiet", "--save-maps"])
+    assert {n: (out / n).read_bytes() for n in previous} == previous
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == [
+        "classmaps", "classmaps/classmap_000005.png", "tracks.txt", "tracks.xml"]  # no temp
