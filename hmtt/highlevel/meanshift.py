@@ -51,6 +51,7 @@ class MeanShiftConfig:
     max_iterations: int = 20  # stop after this many iterations (Algorithm 5)
     appearance_gate: float = 3.0  # κ_ABT: d < μ + κ_ABT σ (eq. 5.50, default)
     min_gate_sigma: float = 0.02  # floor of σ in the gate while statistics are young (default)
+    min_gate_samples: int = 3  # a feature with fewer self-similarity samples is left out of the fusion while one with enough is in the pool (addition; 1 = every feature, §5.5.6.6)
     outlier_sigma: float = 2.0  # position outliers beyond this many σ are dropped (§5.5.6.6, default)
 
     def __post_init__(self) -> None:
@@ -64,6 +65,8 @@ class MeanShiftConfig:
                 raise ValueError(f"{name} must be in [0, 1]. Got {v}.")
         if self.max_iterations < 1:
             raise ValueError(f"max_iterations must be >= 1. Got {self.max_iterations}.")
+        if self.min_gate_samples < 1:
+            raise ValueError(f"min_gate_samples must be >= 1. Got {self.min_gate_samples}.")
 
 
 @dataclass(frozen=True, slots=True)
@@ -216,12 +219,20 @@ def mean_shift(bins: np.ndarray, model: np.ndarray, ellipse: Ellipse, *,
 
 
 def fuse_positions(results: list[MeanShiftResult], gates: list[tuple[float, float]],
-                   cfg: MeanShiftConfig = MeanShiftConfig()) -> tuple[tuple[float, float] | None, list[int]]:
+                   cfg: MeanShiftConfig = MeanShiftConfig(), *,
+                   samples: list[int] | None = None
+                   ) -> tuple[tuple[float, float] | None, list[int]]:
     """Robust fusion of a bank of runs (§5.5.6.6).
 
     Drops runs that did not converge, applies the appearance gate ``d < μ + κ σ`` per
     feature (eq. 5.50; ``gates[i] = (μ, σ)``), then removes position outliers iteratively
     (beyond ``outlier_sigma`` standard deviations of the mean) until none is left.
+
+    ``samples[i]``: how many distances feature ``i``'s ``(μ, σ)`` come from. **Addition:**
+    while any feature has ``min_gate_samples``, the runs of those with fewer (just selected
+    into the pool) are left out: their σ, from one or two distances, says nothing yet, and
+    an estimate they alone pass would be learnt into every model, widening their gates
+    further (docs/tracking.md, "Young features").
 
     Returns
     -------
@@ -229,8 +240,13 @@ def fuse_positions(results: list[MeanShiftResult], gates: list[tuple[float, floa
     survivors; None when no run survives the gates (the tracker then keeps the previous
     position, a deviation from §5.5.6.6 that docs/tracking.md lists).
     """
+    established = None
+    if samples is not None and any(n >= cfg.min_gate_samples for n in samples):
+        established = {i for i, n in enumerate(samples) if n >= cfg.min_gate_samples}
     keep = []
     for i, (r, (mu, sigma)) in enumerate(zip(results, gates)):
+        if established is not None and i not in established:
+            continue
         if r.converged and r.distance < mu + cfg.appearance_gate * max(sigma, cfg.min_gate_sigma):
             keep.append(i)
     keep = _drop_outliers(results, keep, cfg.outlier_sigma)

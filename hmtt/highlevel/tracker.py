@@ -977,7 +977,8 @@ class HighLevelTracker:
             results.append(r)
             mu, sigma, _ = h.pool.similarity_stats(f)
             gates.append((mu, sigma))
-        pos, keep = fuse_positions(results, gates, ms)
+        pos, keep = fuse_positions(results, gates, ms,
+                                   samples=[h.pool.similarity_stats(f)[2] for f in feats])
         if pos is None:
             # no run survived the gates: the target is not found; it stays where it was last
             # seen (no extrapolation, which would carry a lost target away) and its velocity

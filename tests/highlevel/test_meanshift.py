@@ -68,3 +68,24 @@ def test_fusion_gates_and_outliers():
     assert keep == [0, 1, 2]
     assert pos == pytest.approx(((10 + 10.5 + 9.8) / 3, (10 + 10.2 + 9.9) / 3))
     assert fuse_positions([rs[4]], [gates[0]], cfg) == (None, [])
+
+
+def test_fusion_leaves_out_features_too_young_to_gate():
+    # pf-crossing seed 4 with shadow coherence (docs/tracking.md, "Young features"): two
+    # features just selected into the pool, σ from one or two distances, pass where the
+    # established ones fail; their estimate must not be taken (and learnt into every model)
+    cfg = MeanShiftConfig(appearance_gate=3.0, min_gate_sigma=0.02, min_gate_samples=3)
+    rs = [MeanShiftResult(10.0, 10.0, True, 3, 0.95), MeanShiftResult(10.4, 10.2, True, 3, 0.95),
+          MeanShiftResult(30.0, 12.0, True, 3, 0.6), MeanShiftResult(31.0, 12.0, True, 3, 0.6)]
+    # d = sqrt(1 - rho): 0.224 for the first two, 0.632 for the young two
+    gates = [(0.2, 0.03), (0.2, 0.03), (0.45, 0.116), (0.40, 0.082)]  # < 0.29, 0.29, 0.80, 0.65
+    pos, keep = fuse_positions(rs, gates, cfg, samples=[40, 25, 2, 2])
+    assert keep == [0, 1] and pos == pytest.approx((10.2, 10.1))
+    # established ones failing: no estimate, rather than the young features' one
+    far = [MeanShiftResult(10.0, 10.0, True, 3, 0.5)] * 2 + rs[2:]
+    assert fuse_positions(far, gates, cfg, samples=[40, 25, 2, 2]) == (None, [])
+    # a new tracker's pool is all young: every feature gates, as without samples
+    assert fuse_positions(rs, gates, cfg, samples=[1, 1, 2, 2])[1] == \
+        fuse_positions(rs, gates, cfg)[1]
+    with pytest.raises(ValueError, match="min_gate_samples"):
+        MeanShiftConfig(min_gate_samples=0)
