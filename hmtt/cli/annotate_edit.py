@@ -465,8 +465,10 @@ def _size(text: str) -> tuple[int, int]:
 def _cmd_masks(args) -> int:
     from hmtt.annotate.masks import export_masks
     from hmtt.annotate.script import _ids, parse_frames
+    from hmtt.cli._common import check_out_dir
     from hmtt.datasets.formats import load_annotation
 
+    check_out_dir(args.out)  # before any mask is built
     ann = load_annotation(args.gt_file, args.format)
     width = height = None
     if args.size:

@@ -146,8 +146,10 @@ def render(ann, seq, first: int | None, last: int | None, out: Path, *, sheet: b
 
 def _run(args) -> int:
     from hmtt.datasets import open_sequence
+    from hmtt.cli._common import check_out_dir
     from hmtt.datasets.formats import load_annotation
 
+    check_out_dir(args.out)  # before the annotation and the sequence are read
     ann = load_annotation(args.file, args.format)
     if not args.low_level:  # not more people to draw
         from hmtt.cli._common import without_low_level

@@ -23,8 +23,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from hmtt.cli._common import (EXIT_FAIL, EXIT_OK, EXIT_USAGE, add_common, int_at_least, make_parser,
-                              positive_int, print_json, run)
+from hmtt.cli._common import (EXIT_FAIL, EXIT_OK, EXIT_USAGE, add_common, check_out_dir,
+                              int_at_least, make_parser, positive_int, print_json, run)
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import ConfigError, FrameReadError
 
@@ -104,6 +104,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
         return _usage_error(args, f"unknown scenario {args.scenario!r}; choose from "
                                   f"{', '.join(sorted(scenarios))} (see `hmtt-data list`)")
     out = Path(args.out)
+    check_out_dir(out)  # before the scene is generated, not at the first frame written
     scene = _generate(args, args.scenario)
     _write_scene(scene, out, args.quiet)
     summary = _scene_summary(args.scenario, args.seed, out, scene)
@@ -199,6 +200,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from hmtt.reports import preview
 
     out = Path(args.out)
+    check_out_dir(out)  # before the scene is generated, not at the first frame written
     scene = _generate(args, DEMO_SCENARIO)
     _write_scene(scene, out, args.quiet)
     gt = scene.ground_truth()

@@ -42,7 +42,7 @@ from typing import Any, Iterator, Mapping, Sequence as Seq
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
-from hmtt.cli._common import add_common, add_skip_corrupt, print_json
+from hmtt.cli._common import add_common, add_skip_corrupt, check_out_dir, print_json
 from hmtt.datasets.sequence import Sequence
 from hmtt.datasets.shared_data import SHARED_DATA_ENV, shared_data_dir
 from hmtt.errors import ConfigError, HmttError
@@ -853,6 +853,7 @@ def _print_table(result: BenchmarkResult) -> None:
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     suite = load_suite(args.suite, shared_data=args.shared_data)
     suite = suite.select(trackers=args.trackers, sequences=args.sequences)
+    check_out_dir(args.out)  # before any run
     command = _command_line(args)
     log = None
     if not args.quiet:

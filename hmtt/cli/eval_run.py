@@ -689,6 +689,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    check_out_dir(args.out)  # before the run folders are read
     info = compare_runs(args.runs, args.out, names=args.names, title=args.title)
     if args.json:
         print_json(info)

@@ -8,7 +8,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import UsageError, add_common, int_at_least, make_parser, print_json, run
+from hmtt.cli._common import (UsageError, add_common, check_out_dir, int_at_least, make_parser,
+                              print_json, run)
 
 DESCRIPTION = """Reproduce the thesis's synthetic particle-filter experiment (§6.2): on the
 pf-crossing scene, one run per seed with and without the weight normalisation (Table 6.1),
@@ -72,6 +73,7 @@ def _run(args) -> int:
     for name, values in (("--seeds", args.seeds), ("--conditions", args.conditions)):
         if len(set(values)) != len(values):
             raise UsageError(f"{name} must be distinct. Got {' '.join(map(str, values))}.")
+    check_out_dir(args.out)  # before the (long) experiment runs
     kwargs = {}
     if args.config is not None:
         kwargs["base"] = load_experiment_base(args.config)

@@ -456,3 +456,23 @@ def test_masks_of_a_file_without_image_size_names_the_size_option(capsys, tmp_pa
     assert not (tmp_path / "m").exists()
     assert run(capsys, "masks", gt, "--out", tmp_path / "m", "--size", "64x64")[0] == 0
     assert len(list((tmp_path / "m").rglob("*.png"))) == 2
+
+
+def test_masks_into_a_file_are_refused_before_any_mask_is_built(capsys, gt, tmp_path,
+                                                                 monkeypatch):
+    # it failed at the first PNG written, with a raw "[Errno 20] Not a directory"
+    import hmtt.annotate.masks
+
+    def never(*a, **k):
+        raise AssertionError("built a mask")
+
+    monkeypatch.setattr(hmtt.annotate.masks, "record_masks", never)
+    assert run(capsys, "add-target", gt, 1)[0] == 0
+    assert run(capsys, "set-region", gt, 1, 3, "box", 10, 10, 10, 20)[0] == 0
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for out in (afile, afile / "sub"):
+        code, _, err = run(capsys, "masks", gt, "--out", out)
+        assert code == 1, out
+        assert f"error: --out {out}: " in err and "not a folder" in err and "Errno" not in err
+    assert afile.read_text() == "keep"

@@ -222,6 +222,27 @@ def test_render_frames_and_strip_errors(tmp_path, capsys):
     assert code == 1 and f"{mot}: target 5 has no record in frames 3:3" in err
 
 
+def test_render_into_a_file_is_refused_before_anything_is_read(tmp_path, capsys, monkeypatch):
+    # it failed after reading the annotation and the sequence with a raw "[Errno 17] File
+    # exists"
+    import hmtt.datasets
+    import hmtt.datasets.formats
+
+    def never(*a, **k):
+        raise AssertionError("read an input")
+
+    monkeypatch.setattr(hmtt.datasets.formats, "load_annotation", never)
+    monkeypatch.setattr(hmtt.datasets, "open_sequence", never)
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for out in (afile, afile / "sub"):
+        code, _, err = _run(capsys, "render", str(tmp_path / "gt.xml"), "--sequence",
+                            "synth:groups:0:64x64:2", "--out", str(out), "-q")
+        assert code == 1, out
+        assert f"error: --out {out}: " in err and "not a folder" in err and "Errno" not in err
+    assert afile.read_text() == "keep"
+
+
 def test_render_leaves_a_tracks_xml_low_level_tracks_out_unless_asked(tmp_path, capsys):
     # hmtt-track's tracks.xml holds its LLTs as targets marked level=llt (with_low_level):
     # other views of the tracked people, which render drew as more people

@@ -195,6 +195,25 @@ def test_synth_unwritable_output_fails_with_a_message_not_a_traceback(capsys, sy
     assert "Traceback" not in err
 
 
+@pytest.mark.parametrize("command", [["synth", "groups"], ["demo"]])
+def test_an_output_folder_that_is_a_file_is_refused_before_the_scene_is_generated(
+        capsys, synth, tmp_path, monkeypatch, command):
+    # it failed at the first frame written, with a raw "[Errno 20] Not a directory:
+    # 'AFILE/frames'"
+    def never(*a, **k):
+        raise AssertionError("generated the scene")
+
+    monkeypatch.setattr(synth, "generate", never)
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for out in (afile, afile / "sub"):
+        code, _, err = _run(capsys, [*command, "--out", str(out), "--quiet"])
+        assert code == 1, out
+        assert err.startswith(f"hmtt-data: error: --out {out}: ") and "not a folder" in err
+        assert "Errno" not in err
+    assert afile.read_text() == "keep"
+
+
 def test_demo(capsys, synth, tmp_path):
     out_dir = tmp_path / "demo"
     code, out, _ = _run(capsys, ["demo", "--out", str(out_dir), "--previews", "3", "--quiet",

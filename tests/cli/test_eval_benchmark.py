@@ -294,6 +294,27 @@ def test_unknown_selection_names(bench, capsys):
     assert "no tracker named 'nope'" in err and "baseline, pf, llt-short" in err
 
 
+def test_an_output_folder_that_is_a_file_is_refused_before_any_run(tmp_path, capsys,
+                                                                   monkeypatch):
+    # it failed with a raw "[Errno 17] File exists" / "[Errno 20] Not a directory"
+    from hmtt.cli import eval_benchmark
+
+    def never(*a, **k):
+        raise AssertionError("ran the benchmark")
+
+    monkeypatch.setattr(eval_benchmark, "run_benchmark", never)
+    (tmp_path / "suite.toml").write_text(TINY_SUITE, encoding="utf-8")
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for out in (afile, afile / "sub"):
+        rc = main(["benchmark", "--suite", str(tmp_path / "suite.toml"), "--out", str(out),
+                   "--quiet"])
+        assert rc == 1, out
+        err = capsys.readouterr().err
+        assert f"error: --out {out}: " in err and "not a folder" in err and "Errno" not in err
+    assert afile.read_text() == "keep"
+
+
 # --------------------------------------------------------------------------- suite parsing
 
 def _suite(tmp_path, text):

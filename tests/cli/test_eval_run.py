@@ -264,6 +264,24 @@ def test_an_output_folder_that_cannot_be_made_fails_before_the_run(tmp_path, cap
         err = capsys.readouterr().err
         assert f"--out {argv[-1]}: " in err and "not a folder" in err and "Errno" not in err
     assert afile.read_text() == "keep"
+
+
+def test_compare_into_a_file_is_refused_before_the_runs_are_read(tmp_path, capsys,
+                                                                  monkeypatch):
+    # it failed with a raw "[Errno 17] File exists" / "[Errno 20] Not a directory"
+    run = _write_run(tmp_path / "a", {"MOTA": 0.8})
+
+    def never(*a, **k):
+        raise AssertionError("read the runs")
+
+    monkeypatch.setattr(eval_run, "compare_runs", never)
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for out in (afile, afile / "sub"):
+        assert _eval_main(["compare", str(run), "--out", str(out), "-q"]) == 1, out
+        err = capsys.readouterr().err
+        assert f"error: --out {out}: " in err and "not a folder" in err and "Errno" not in err
+    assert afile.read_text() == "keep"
     # scene regions for a tracker that would ignore them: refused before the run
     regions = tmp_path / "regions.toml"
     regions.write_text("roi = [[0, 0], [100, 0], [100, 100], [0, 100]]\n")

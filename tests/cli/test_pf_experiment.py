@@ -1,0 +1,26 @@
+"""``hmtt-eval pf-experiment``: what is refused before the experiment runs (the runs and the
+report are tested in tests/pf/test_pf_report.py)."""
+
+from __future__ import annotations
+
+from hmtt.cli.pf_experiment import main
+
+
+def test_an_output_folder_that_is_a_file_is_refused_before_the_experiment(tmp_path, capsys,
+                                                                          monkeypatch):
+    # it failed only after every run, with a raw "[Errno 17] File exists" (or "[Errno 20]
+    # Not a directory" for a folder under a file)
+    import hmtt.pf.experiment
+
+    def never(*a, **k):
+        raise AssertionError("ran the experiment")
+
+    monkeypatch.setattr(hmtt.pf.experiment, "run_experiment", never)
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    for out in (afile, afile / "sub"):
+        assert main(["--out", str(out), "--seeds", "0", "--frames", "3", "--quiet"]) == 1, out
+        err = capsys.readouterr().err
+        assert err.startswith(f"hmtt-eval pf-experiment: error: --out {out}: ")
+        assert "not a folder" in err and "Errno" not in err
+    assert afile.read_text() == "keep"
