@@ -42,7 +42,8 @@ from typing import Any, Iterator, Mapping, Sequence as Seq
 
 from hmtt._io import atomic_write_text
 from hmtt.annotations import Annotation
-from hmtt.cli._common import add_common, add_skip_corrupt, check_out_dir, print_json
+from hmtt.cli._common import (UsageError, add_common, add_skip_corrupt, check_out_dir,
+                              print_json)
 from hmtt.datasets.sequence import Sequence
 from hmtt.datasets.shared_data import SHARED_DATA_ENV, shared_data_dir
 from hmtt.errors import ConfigError, HmttError
@@ -181,11 +182,19 @@ class Suite:
         return dataclasses.replace(self, sequences=seqs, trackers=trks)
 
 
-def _check_names(what: str, asked: Seq[str], valid: Seq[str], path: Path) -> None:
+def _check_names(what: str, asked: Seq[str], valid: Seq[str], path: Path, *,
+                 option: str | None = None) -> None:
+    """A ConfigError for each name of ``asked`` not in ``valid``; given the command-line
+    ``option`` the names came from, a usage error naming it."""
     bad = [a for a in asked if a not in valid]
-    if bad:
-        raise ConfigError(f"{path}: no {what} named {', '.join(map(repr, bad))}; the suite's "
-                        f"{what}s are {', '.join(valid)}.")
+    if not bad:
+        return
+    names = ', '.join(map(repr, bad))
+    if option is not None:
+        raise UsageError(f"{option}: no {what} named {names} in {path}; the suite's {what}s "
+                         f"are {', '.join(valid)}.")
+    raise ConfigError(f"{path}: no {what} named {names}; the suite's {what}s are "
+                      f"{', '.join(valid)}.")
 
 
 def _project_root(suite_path: Path) -> Path:
@@ -852,6 +861,11 @@ def _print_table(result: BenchmarkResult) -> None:
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     suite = load_suite(args.suite, shared_data=args.shared_data)
+    # names typed on the command line: a usage error (exit 2) naming the option
+    for option, what, asked, valid in (
+            ("--sequences", "sequence", args.sequences, [s.name for s in suite.sequences]),
+            ("--trackers", "tracker", args.trackers, [t.name for t in suite.trackers])):
+        _check_names(what, asked or (), valid, suite.path, option=option)
     suite = suite.select(trackers=args.trackers, sequences=args.sequences)
     check_out_dir(args.out)  # before any run
     command = _command_line(args)

@@ -286,12 +286,31 @@ def test_a_failing_report_leaves_the_previous_comparison(bench, tmp_path, monkey
     assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == listing  # no temp
 
 
-def test_unknown_selection_names(bench, capsys):
-    rc = main(["benchmark", "--suite", str(bench["base"] / "suite.toml"),
-               "--out", str(bench["base"] / "x"), "--trackers", "nope"])
-    assert rc == 1
-    err = capsys.readouterr().err
-    assert "no tracker named 'nope'" in err and "baseline, pf, llt-short" in err
+def test_unknown_selection_names_are_usage_errors(tmp_path, capsys, monkeypatch):
+    # names typed on the command line: exit 2 naming the option (it was exit 1, as for a
+    # broken suite file), before any run
+    from hmtt.cli import eval_benchmark
+
+    def never(*a, **k):
+        raise AssertionError("ran the benchmark")
+
+    monkeypatch.setattr(eval_benchmark, "run_benchmark", never)
+    suite = tmp_path / "suite.toml"
+    suite.write_text(TINY_SUITE, encoding="utf-8")
+    for argv, want in (
+            (["--trackers", "nope"], f"--trackers: no tracker named 'nope' in {suite}; the "
+             "suite's trackers are baseline, pf, llt-short, hmtt-default, hmtt-short."),
+            (["--trackers", "pf", "nope", "nix"], "--trackers: no tracker named 'nope', 'nix'"),
+            (["--sequences", "nope"], f"--sequences: no sequence named 'nope' in {suite}; the "
+             "suite's sequences are folder, groups60, absent, declared.")):
+        rc = main(["benchmark", "--suite", str(suite), "--out", str(tmp_path / "x"), *argv])
+        err = capsys.readouterr().err
+        assert rc == 2, argv
+        assert err.startswith("hmtt-eval: error: ") and want in err, err
+    assert not (tmp_path / "x").exists()
+    # the suite API keeps its ConfigError
+    with pytest.raises(ConfigError, match="no tracker named 'nope'"):
+        load_suite(suite).select(trackers=["nope"])
 
 
 def test_an_output_folder_that_is_a_file_is_refused_before_any_run(tmp_path, capsys,
