@@ -19,7 +19,8 @@ from hmtt.cli._common import (add_common, add_skip_corrupt, check_out_dir, make_
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import HmttError
 
-__all__ = ["build_parser", "main", "encode_class_maps", "write_class_maps"]
+__all__ = ["build_parser", "main", "encode_class_maps", "write_class_maps",
+           "class_map_name", "is_class_map_name", "remove_stale_class_maps"]
 
 DESCRIPTION = f"""Run a multiple-target tracker on a sequence and write its tracks.
 
@@ -32,7 +33,9 @@ grouping, grouped, group, splitting, dissolving, occluded ...; for trackers with
 tracks these are included as targets marked level=llt, which tracks.txt leaves out). With --save-maps, also the per-pixel class maps
 as PNG (Fig. 5.15a colours: foreground magenta, shadow green, highlight red, dark
 foreground yellow, light foreground orange, intensity foreground lilac, intensity
-background cyan, unmodelled dark blue, unmodelled and moving white).
+background cyan, unmodelled dark blue, unmodelled and moving white), one
+classmap_NNNNNN.png per frame; the classmap_NNNNNN.png files of an earlier run that this
+run did not write (frames past its end) are removed, and said so; no other file is.
 
 Without --regions, a synthetic scene's own ROI is used, otherwise the whole image."""
 
@@ -65,6 +68,35 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def class_map_name(number: int) -> str:
+    """The file name of frame ``number``'s class map: ``classmap_NNNNNN.png``."""
+    return f"classmap_{number:06d}.png"
+
+
+def is_class_map_name(name: str) -> bool:
+    """Whether ``name`` is one :func:`class_map_name` gives (for some frame number)."""
+    if not (name.startswith("classmap_") and name.endswith(".png")):
+        return False
+    digits = name[len("classmap_"):-len(".png")]
+    try:
+        number = int(digits)
+    except ValueError:
+        return False
+    return class_map_name(number) == name  # not "classmap_1.png", "classmap_+00001.png"
+
+
+def remove_stale_class_maps(out_dir: Path, written) -> list[Path]:
+    """Remove the class-map files (:func:`is_class_map_name`) in ``out_dir`` whose names are
+    not in ``written``: an earlier, longer run's frames past this run's end, which would look
+    like part of it. No other file is touched. Returns the removed paths, sorted."""
+    keep = set(written)
+    stale = sorted(p for p in Path(out_dir).iterdir()
+                   if is_class_map_name(p.name) and p.name not in keep and p.is_file())
+    for p in stale:
+        p.unlink()
+    return stale
+
+
 def encode_class_maps(class_maps) -> dict[str, bytes]:
     """``{frame number: (H, W) uint8 class map}`` as ``{"classmap_NNNNNN.png": PNG bytes}``
     coloured per class (Fig. 5.15a), in frame order; nothing written."""
@@ -79,7 +111,7 @@ def encode_class_maps(class_maps) -> dict[str, bytes]:
         ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]))
         if not ok:
             raise HmttError(f"frame {number}: PNG encoding of the class map failed")
-        pngs[f"classmap_{number:06d}.png"] = buf.tobytes()
+        pngs[class_map_name(number)] = buf.tobytes()
     return pngs
 
 
@@ -142,6 +174,12 @@ def _handle(args: argparse.Namespace) -> int:
     if pngs is not None:
         summary["class_maps"] = str(maps)
         summary["class_map_files"] = _write_pngs(pngs, maps)
+        # after the new maps are written: an earlier, longer run's frames past this run's end
+        if removed := remove_stale_class_maps(maps, pngs):
+            summary["class_map_files_removed"] = len(removed)
+            if not args.quiet:
+                print(f"hmtt-track: note: {maps}: removed {len(removed)} class map(s) of an "
+                      "earlier run that this run did not write", file=sys.stderr)
     if args.json:
         print_json(summary)
     elif not args.quiet:

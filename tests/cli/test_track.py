@@ -251,3 +251,52 @@ def test_a_failing_class_map_leaves_the_previous_outputs(tmp_path, monkeypatch):
     assert {n: (out / n).read_bytes() for n in previous} == previous
     assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == [
         "classmaps", "classmaps/classmap_000005.png", "tracks.txt", "tracks.xml"]  # no temp
+
+
+def test_save_maps_removes_the_class_maps_of_an_earlier_longer_run_and_nothing_else(
+        tmp_path, capsys):
+    # an earlier, longer run's classmap_NNNNNN.png past this run's end stayed in DIR and
+    # looked like part of this run
+    seq = _folder(tmp_path, n=30)  # frames 5 ... 34
+    maps = tmp_path / "maps"
+    maps.mkdir()
+    stale = ["classmap_000035.png", "classmap_000040.png", "classmap_000004.png"]
+    other = ["classmap_35.png", "classmap_000041.PNG", "classmap_000042.png.bak",
+             "xclassmap_000043.png", "classmap_+00044.png", "notes.txt"]
+    for name in stale + other:
+        (maps / name).write_bytes(b"earlier run")
+    (maps / "classmap_000050.png").mkdir()  # a folder, not a class map file
+    (maps / "classmap_000020.png").write_bytes(b"earlier run")  # within this run: replaced
+    argv = [str(seq), "--out", str(tmp_path / "out"), "--config", str(_config(tmp_path)),
+            "--tracker", "llt", "--save-maps", str(maps), "--json"]
+    assert track.main(argv) == 0
+    cap = capsys.readouterr()
+    summary = json.loads(cap.out)
+    assert summary["class_map_files"] == 30 and summary["class_map_files_removed"] == 3
+    assert (f"hmtt-track: note: {maps}: removed 3 class map(s) of an earlier run that this "
+            "run did not write") in cap.err
+    written = [f"classmap_{n:06d}.png" for n in range(5, 35)]
+    assert sorted(p.name for p in maps.iterdir()) == sorted(
+        written + other + ["classmap_000050.png"])
+    assert all((maps / n).read_bytes() == b"earlier run" for n in other)
+    assert (maps / "classmap_000020.png").read_bytes() != b"earlier run"
+    # nothing stale: nothing said, the summary as before
+    assert track.main(argv) == 0
+    cap = capsys.readouterr()
+    assert "class_map_files_removed" not in json.loads(cap.out) and "removed" not in cap.err
+    # --quiet: removed, counted in --json, not said
+    (maps / "classmap_000035.png").write_bytes(b"earlier run")
+    assert track.main(argv + ["--quiet"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["class_map_files_removed"] == 1 and "removed" not in cap.err
+    assert not (maps / "classmap_000035.png").exists()
+
+
+def test_class_map_names():
+    assert track.class_map_name(7) == "classmap_000007.png"
+    assert track.class_map_name(1234567) == "classmap_1234567.png"
+    for name in ("classmap_000007.png", "classmap_1234567.png"):
+        assert track.is_class_map_name(name)
+    for name in ("classmap_7.png", "classmap_+00007.png", "classmap_00_007.png",
+                 "classmap_000007.PNG", "classmap_.png", "classmap_0000007.png", "notes.txt"):
+        assert not track.is_class_map_name(name), name
