@@ -11,6 +11,8 @@ box, sampled as in the unit-square grid of :mod:`hmtt.geometry`: pixel ``(i, j)`
 rectangle give the same pixels). Files: ``OUT/{full,visible}/{t|g}{id:04d}/{frame:06d}.png``
 (``t`` a person, ``g`` a group), 8-bit, image size, 255 inside; ``OUT/index.json`` lists
 every file with its pixel count. ``OUT`` and its sub-folders are created.
+:func:`remove_stale_masks` removes the mask PNGs of an earlier export that the new index
+does not list (``hmtt-annotate masks`` calls it after each export).
 """
 
 from __future__ import annotations
@@ -28,7 +30,11 @@ from hmtt.annotations import Annotation, Kind, TargetRecord
 from hmtt.errors import AnnotationError
 from hmtt.geometry import Mask, box_mask, ellipse_mask, polygon_mask
 
-__all__ = ["full_mask", "visible_mask", "record_masks", "export_masks", "mask_path"]
+__all__ = ["full_mask", "visible_mask", "record_masks", "export_masks", "mask_path",
+           "is_mask_path", "remove_stale_masks"]
+
+MASK_SETS = ("full", "visible")
+"""The two mask sets, the sub-folders of ``OUT``."""
 
 
 def _who(rec: TargetRecord) -> str:
@@ -75,9 +81,63 @@ def record_masks(rec: TargetRecord, width: int, height: int, *,
     return full, visible_mask(rec, full, width, height)
 
 
+def _target_folder(prefix: str, target_id: int) -> str:
+    return f"{prefix}{target_id:04d}"
+
+
+def _frame_file(frame: int) -> str:
+    return f"{frame:06d}.png"
+
+
 def mask_path(out_dir: Path, which: str, rec: TargetRecord) -> Path:
     prefix = "g" if rec.kind == Kind.GROUP else "t"
-    return Path(out_dir) / which / f"{prefix}{rec.target_id:04d}" / f"{rec.frame:06d}.png"
+    return Path(out_dir) / which / _target_folder(prefix, rec.target_id) / _frame_file(rec.frame)
+
+
+def is_mask_path(relative: str | Path) -> bool:
+    """Whether ``relative`` (to ``OUT``) is a path :func:`mask_path` gives for some record:
+    ``{full,visible}/{t|g}ID/FRAME.png`` spelt as the writer spells it (not ``t7`` nor
+    ``0011.png`` where it writes ``t0007`` and ``000011.png``)."""
+    parts = Path(relative).parts
+    if len(parts) != 3 or parts[0] not in MASK_SETS or parts[1][:1] not in ("t", "g"):
+        return False
+    folder, name = parts[1], parts[2]
+    try:
+        target_id, frame = int(folder[1:]), int(name.removesuffix(".png"))
+    except ValueError:
+        return False
+    return _target_folder(folder[0], target_id) == folder and _frame_file(frame) == name
+
+
+def remove_stale_masks(out_dir: str | Path, index: dict) -> list[Path]:
+    """Remove the mask PNGs in ``out_dir`` that :func:`export_masks` would name
+    (:func:`is_mask_path`) and that ``index`` (the export just written) does not list: an
+    earlier export's records that this one does not have. No other file is touched; a
+    target folder (and ``full/``, ``visible/``) left empty by the removal is removed too.
+    Returns the removed files, sorted."""
+    out = Path(out_dir)
+    keep = {out / e[which] for e in index["records"] for which in MASK_SETS}
+    removed: list[Path] = []
+    for which in MASK_SETS:
+        top = out / which
+        if not top.is_dir():
+            continue
+        emptied = False
+        for folder in sorted(top.iterdir()):
+            if not folder.is_dir():
+                continue
+            stale = sorted(p for p in folder.iterdir()
+                           if is_mask_path(p.relative_to(out)) and p not in keep
+                           and p.is_file())
+            for p in stale:
+                p.unlink()
+            removed += stale
+            if stale and not any(folder.iterdir()):
+                folder.rmdir()
+                emptied = True
+        if emptied and not any(top.iterdir()):
+            top.rmdir()
+    return removed
 
 
 def _png(mask: Mask, width: int, height: int) -> bytes:
@@ -99,7 +159,8 @@ def export_masks(ann: Annotation, out_dir: str | Path, *, width: int | None = No
 
     Every mask PNG and the index are built in memory before any file is written (each
     then atomically): a record whose region cannot be read (a missing mask file, no
-    region) leaves a previous export in ``out_dir`` as it was.
+    region) leaves a previous export in ``out_dir`` as it was. The PNGs of a previous
+    export that this one does not write are left; :func:`remove_stale_masks` removes them.
 
     Parameters
     ----------

@@ -445,6 +445,9 @@ Files OUT/{full,visible}/{t|g}ID/FRAME.png (t a person, g a group; 8-bit, image 
 when set-region got a crop), else its contour, else its ellipse, else its box; pixel
 (i, j) is the square [i, i+1) x [j, j+1), inside when its centre is.
 
+The mask PNGs an earlier export left in OUT that this one does not list (records no longer
+in the file or not selected) are removed, with a note saying how many; no other file is.
+
 People and groups are separate id namespaces: --targets 1,2 exports the people 1 and 2
 (--kind group: the groups 1 and 2); without --targets, --kind picks one namespace and
 both are exported by default."""
@@ -463,7 +466,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _cmd_masks(args) -> int:
-    from hmtt.annotate.masks import export_masks
+    from hmtt.annotate.masks import export_masks, remove_stale_masks
     from hmtt.annotate.script import _ids, parse_frames
     from hmtt.cli._common import check_out_dir
     from hmtt.datasets.formats import load_annotation
@@ -488,10 +491,18 @@ def _cmd_masks(args) -> int:
                          frames=parse_frames(args.frames) if args.frames else None,
                          targets=_ids(args.targets) if args.targets else None,
                          kinds=kinds, quiet=args.quiet)
+    # after the new export is written: an earlier export's masks that index.json no longer lists
+    removed = len(remove_stale_masks(args.out, index))
+    if removed and not args.quiet:
+        print(f"hmtt-annotate masks: note: {args.out}: removed {removed} mask PNG(s) of an "
+              "earlier export that this one does not list", file=sys.stderr)
     n = len(index["records"])
     if args.json:
-        print_json({"out": args.out, "records": n, "files": 2 * n, "width": index["width"],
-                    "height": index["height"]})
+        summary = {"out": args.out, "records": n, "files": 2 * n, "width": index["width"],
+                   "height": index["height"]}
+        if removed:
+            summary["removed"] = removed
+        print_json(summary)
     elif not args.quiet:
         print(f"{args.out}: {2 * n} mask PNGs ({n} records, full and visible sets)")
     return EXIT_OK

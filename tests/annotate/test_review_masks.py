@@ -122,3 +122,44 @@ def test_a_record_that_fails_leaves_the_previous_export(tmp_path):
         export_masks(ann, out, base_dir=tmp_path)
     assert {n: (out / n).read_bytes() for n in previous} == previous
     assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == listing  # no new file
+
+
+def test_remove_stale_masks_removes_only_the_exporters_files_the_index_does_not_list(tmp_path):
+    # an earlier export's PNGs of records not in the new one stayed beside an index.json
+    # that lists only the new files
+    from hmtt.annotate.masks import is_mask_path, remove_stale_masks
+
+    out = tmp_path / "m"
+    ann = Annotation(SEQ, records=tuple(TargetRecord(f, 1, box=Box(10, 10, 20, 20))
+                                        for f in range(4))
+                     + (TargetRecord(0, 2, box=Box(50, 10, 20, 20)),))
+    export_masks(ann, out)
+    other = ["full/t0001/notes.txt", "full/t0001/0001.png", "full/t0001/000002.PNG",
+             "full/t1/000000.png", "full/x0001/000000.png", "extra/t0001/000000.png",
+             "full/000000.png", "visible/g0002/000003.png.bak", "README"]
+    for n in other:
+        (out / n).parent.mkdir(parents=True, exist_ok=True)
+        (out / n).write_bytes(b"mine")
+    index = export_masks(ann, out, frames=(0, 1), targets=[1])  # drops frames 2, 3 and target 2
+    removed = remove_stale_masks(out, index)
+    assert [str(p.relative_to(out)) for p in removed] == [
+        "full/t0001/000002.png", "full/t0001/000003.png", "full/t0002/000000.png",
+        "visible/t0001/000002.png", "visible/t0001/000003.png", "visible/t0002/000000.png"]
+    on_disk = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+    listed = [e[w] for e in index["records"] for w in ("full", "visible")]
+    assert on_disk == sorted(listed + other + ["index.json"])
+    assert not (out / "full/t0002").exists() and not (out / "visible/t0002").exists()
+    assert remove_stale_masks(out, index) == []                      # nothing left to remove
+    # an export of nothing removes every mask, and the folders they emptied
+    assert len(remove_stale_masks(out, export_masks(ann, out, targets=[9]))) == 4
+    assert not (out / "visible/t0001").exists() and (out / "full/t0001/notes.txt").is_file()
+    assert (out / "visible/g0002/000003.png.bak").is_file()
+    clean = tmp_path / "c"
+    export_masks(ann, clean)
+    assert len(remove_stale_masks(clean, export_masks(ann, clean, targets=[9]))) == 10
+    assert sorted(p.name for p in clean.iterdir()) == ["index.json"]
+    assert is_mask_path("full/t0007/000011.png") and is_mask_path("visible/g12345/1234567.png")
+    for bad in ("full/t7/000011.png", "full/t0007/11.png", "full/t+007/000011.png",
+                "full/t00_7/000011.png", "full/T0007/000011.png", "other/t0007/000011.png",
+                "full/t0007/000011", "full/t0007/sub/000011.png"):
+        assert not is_mask_path(bad), bad

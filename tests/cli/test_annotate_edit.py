@@ -476,3 +476,35 @@ def test_masks_into_a_file_are_refused_before_any_mask_is_built(capsys, gt, tmp_
         assert code == 1, out
         assert f"error: --out {out}: " in err and "not a folder" in err and "Errno" not in err
     assert afile.read_text() == "keep"
+
+
+def test_masks_removes_an_earlier_exports_masks_the_new_index_does_not_list(capsys, gt,
+                                                                            tmp_path):
+    # they stayed behind while the new index.json listed only the current files
+    for argv in (["add-target", gt, 1], ["add-target", gt, 2],
+                 ["set-region", gt, 1, 3, "box", 10, 10, 10, 20],
+                 ["set-region", gt, 1, 4, "box", 12, 10, 10, 20],
+                 ["set-region", gt, 2, 3, "box", 30, 10, 10, 20]):
+        assert run(capsys, *argv)[0] == 0
+    out = tmp_path / "m"
+    mine = out / "full" / "t0001" / "notes.txt"
+    code, text, err = run(capsys, "masks", gt, "--out", out)
+    assert code == 0 and "removed" not in err
+    assert text == f"{out}: 6 mask PNGs (3 records, full and visible sets)\n"
+    mine.write_text("keep")
+    code, text, err = run(capsys, "masks", gt, "--out", out, "--frames", "3")
+    assert code == 0
+    assert text == f"{out}: 4 mask PNGs (2 records, full and visible sets)\n"
+    assert (f"hmtt-annotate masks: note: {out}: removed 2 mask PNG(s) of an earlier export "
+            "that this one does not list") in err
+    index = json.loads((out / "index.json").read_text())
+    listed = sorted(e[w] for e in index["records"] for w in ("full", "visible"))
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*.png")) == listed
+    assert mine.read_text() == "keep"
+    code, text, err = run(capsys, "masks", gt, "--out", out, "--targets", "2", "--json", "-q")
+    assert code == 0 and err == "" and json.loads(text)["removed"] == 2
+    code, text, err = run(capsys, "masks", gt, "--out", out, "--targets", "2", "--json")
+    assert code == 0 and "removed" not in json.loads(text) and "removed" not in err
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*.png")) == [
+        "full/t0002/000003.png", "visible/t0002/000003.png"]
+    assert mine.read_text() == "keep"
