@@ -114,17 +114,18 @@ def remove_stale_masks(out_dir: str | Path, index: dict) -> list[Path]:
     (:func:`is_mask_path`) and that ``index`` (the export just written) does not list: an
     earlier export's records that this one does not have. No other file is touched; a
     target folder (and ``full/``, ``visible/``) left empty by the removal is removed too.
-    Returns the removed files, sorted."""
+    A ``full/``, ``visible/`` or target folder that is a symbolic link is not looked into:
+    the folder it points to is not the exporter's. Returns the removed files, sorted."""
     out = Path(out_dir)
     keep = {out / e[which] for e in index["records"] for which in MASK_SETS}
     removed: list[Path] = []
     for which in MASK_SETS:
         top = out / which
-        if not top.is_dir():
+        if top.is_symlink() or not top.is_dir():
             continue
         emptied = False
         for folder in sorted(top.iterdir()):
-            if not folder.is_dir():
+            if folder.is_symlink() or not folder.is_dir():
                 continue
             stale = sorted(p for p in folder.iterdir()
                            if is_mask_path(p.relative_to(out)) and p not in keep

@@ -163,3 +163,28 @@ def test_remove_stale_masks_removes_only_the_exporters_files_the_index_does_not_
                 "full/t00_7/000011.png", "full/T0007/000011.png", "other/t0007/000011.png",
                 "full/t0007/000011", "full/t0007/sub/000011.png"):
         assert not is_mask_path(bad), bad
+
+
+def test_remove_stale_masks_does_not_follow_a_symlinked_folder(tmp_path):
+    # OUT/full/t0001 a link to another folder: its 000005.png (not the exporter's) was
+    # deleted, then rmdir of the link failed with '[Errno 20] Not a directory' (exit 1
+    # after the export was written)
+    import os
+
+    from hmtt.annotate.masks import remove_stale_masks
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "000005.png").write_bytes(b"user data")
+    out = tmp_path / "m"
+    (out / "full").mkdir(parents=True)
+    os.symlink(mine, out / "full" / "t0001")
+    (tmp_path / "vis").mkdir()
+    (tmp_path / "vis" / "t0001").mkdir()
+    (tmp_path / "vis" / "t0001" / "000005.png").write_bytes(b"user data")
+    os.symlink(tmp_path / "vis", out / "visible")
+    ann = Annotation(SEQ, records=(TargetRecord(0, 2, box=Box(10, 10, 20, 20)),))
+    assert remove_stale_masks(out, export_masks(ann, out)) == []
+    assert (mine / "000005.png").read_bytes() == b"user data"
+    assert (tmp_path / "vis" / "t0001" / "000005.png").read_bytes() == b"user data"
+    assert (out / "full" / "t0001").is_symlink() and (out / "visible").is_symlink()
