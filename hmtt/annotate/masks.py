@@ -31,7 +31,7 @@ from hmtt.errors import AnnotationError
 from hmtt.geometry import Mask, box_mask, ellipse_mask, polygon_mask
 
 __all__ = ["full_mask", "visible_mask", "record_masks", "export_masks", "mask_path",
-           "is_mask_path", "remove_stale_masks"]
+           "is_mask_path", "mask_sources", "remove_stale_masks"]
 
 MASK_SETS = ("full", "visible")
 """The two mask sets, the sub-folders of ``OUT``."""
@@ -109,15 +109,31 @@ def is_mask_path(relative: str | Path) -> bool:
     return _target_folder(folder[0], target_id) == folder and _frame_file(frame) == name
 
 
-def remove_stale_masks(out_dir: str | Path, index: dict) -> list[Path]:
+def mask_sources(ann: Annotation, base_dir: Path | None = None) -> set[Path]:
+    """The mask files ``ann``'s records take their region from (``set-region`` with a PNG),
+    resolved (relative ones against ``base_dir``): an annotation's input, which may be an
+    earlier export's PNG touched up by hand."""
+    out = set()
+    for r in ann.records:
+        if r.mask_file is not None:
+            p = Path(r.mask_file)
+            out.add((p if p.is_absolute() or base_dir is None else base_dir / p).resolve())
+    return out
+
+
+def remove_stale_masks(out_dir: str | Path, index: dict, *,
+                       sources: Iterable[str | Path] = ()) -> list[Path]:
     """Remove the mask PNGs in ``out_dir`` that :func:`export_masks` would name
     (:func:`is_mask_path`) and that ``index`` (the export just written) does not list: an
     earlier export's records that this one does not have. No other file is touched; a
     target folder (and ``full/``, ``visible/``) left empty by the removal is removed too.
     A ``full/``, ``visible/`` or target folder that is a symbolic link is not looked into:
-    the folder it points to is not the exporter's. Returns the removed files, sorted."""
+    the folder it points to is not the exporter's. ``sources`` (:func:`mask_sources`) are
+    never removed: the annotation reads its regions from them. Returns the removed files,
+    sorted."""
     out = Path(out_dir)
     keep = {out / e[which] for e in index["records"] for which in MASK_SETS}
+    inputs = {Path(p).resolve() for p in sources}
     removed: list[Path] = []
     for which in MASK_SETS:
         top = out / which
@@ -129,7 +145,7 @@ def remove_stale_masks(out_dir: str | Path, index: dict) -> list[Path]:
                 continue
             stale = sorted(p for p in folder.iterdir()
                            if is_mask_path(p.relative_to(out)) and p not in keep
-                           and p.is_file())
+                           and p.is_file() and p.resolve() not in inputs)
             for p in stale:
                 p.unlink()
             removed += stale

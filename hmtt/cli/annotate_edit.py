@@ -446,7 +446,8 @@ when set-region got a crop), else its contour, else its ellipse, else its box; p
 (i, j) is the square [i, i+1) x [j, j+1), inside when its centre is.
 
 The mask PNGs an earlier export left in OUT that this one does not list (records no longer
-in the file or not selected) are removed, with a note saying how many; no other file is.
+in the file or not selected) are removed, with a note saying how many; no other file is,
+nor a PNG that a record's region is read from (set-region ... mask).
 
 People and groups are separate id namespaces: --targets 1,2 exports the people 1 and 2
 (--kind group: the groups 1 and 2); without --targets, --kind picks one namespace and
@@ -466,7 +467,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _cmd_masks(args) -> int:
-    from hmtt.annotate.masks import export_masks, remove_stale_masks
+    from hmtt.annotate.masks import export_masks, mask_sources, remove_stale_masks
     from hmtt.annotate.script import _ids, parse_frames
     from hmtt.cli._common import check_out_dir
     from hmtt.datasets.formats import load_annotation
@@ -486,13 +487,14 @@ def _cmd_masks(args) -> int:
         kinds = (Kind(args.kind),)
     else:  # ids name people unless --kind group says otherwise
         kinds = (Kind.SINGLE,) if args.targets else (Kind.SINGLE, Kind.GROUP)
-    index = export_masks(ann, args.out, width=width, height=height,
-                         base_dir=Path(args.gt_file).resolve().parent,
+    base_dir = Path(args.gt_file).resolve().parent
+    index = export_masks(ann, args.out, width=width, height=height, base_dir=base_dir,
                          frames=parse_frames(args.frames) if args.frames else None,
                          targets=_ids(args.targets) if args.targets else None,
                          kinds=kinds, quiet=args.quiet)
     # after the new export is written: an earlier export's masks that index.json no longer lists
-    removed = len(remove_stale_masks(args.out, index))
+    # never the mask files the annotation reads its regions from (a touched-up export's PNG)
+    removed = len(remove_stale_masks(args.out, index, sources=mask_sources(ann, base_dir)))
     if removed and not args.quiet:
         print(f"hmtt-annotate masks: note: {args.out}: removed {removed} mask PNG(s) of an "
               "earlier export that this one does not list", file=sys.stderr)

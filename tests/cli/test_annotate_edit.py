@@ -508,3 +508,22 @@ def test_masks_removes_an_earlier_exports_masks_the_new_index_does_not_list(caps
     assert sorted(str(p.relative_to(out)) for p in out.rglob("*.png")) == [
         "full/t0002/000003.png", "visible/t0002/000003.png"]
     assert mine.read_text() == "keep"
+
+
+def test_masks_keeps_an_exported_png_the_annotation_reads_its_region_from(capsys, gt):
+    # an earlier export's PNG, touched up and set as a record's region, was removed as
+    # stale by an export that did not select that record: the annotation's own input gone,
+    # the next export failed with 'mask file not found'
+    for argv in (["add-target", gt, 1], ["set-region", gt, 1, 3, "box", 10, 10, 10, 20],
+                 ["set-region", gt, 1, 4, "box", 12, 10, 10, 20]):
+        assert run(capsys, *argv)[0] == 0
+    out = gt.parent / "m"
+    assert run(capsys, "masks", gt, "--out", out, "-q")[0] == 0
+    source = out / "full" / "t0001" / "000004.png"
+    assert run(capsys, "set-region", gt, 1, 4, "mask", "m/full/t0001/000004.png")[0] == 0
+    data = source.read_bytes()
+    code, _, err = run(capsys, "masks", gt, "--out", out, "--frames", "3")
+    assert code == 0
+    assert "removed 1 mask PNG(s)" in err  # visible/t0001/000004.png only
+    assert source.read_bytes() == data and not (out / "visible/t0001/000004.png").exists()
+    assert run(capsys, "masks", gt, "--out", out, "-q")[0] == 0  # its region still readable
