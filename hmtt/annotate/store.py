@@ -234,11 +234,13 @@ def _save(ann: Annotation, path: Path, fmt: str) -> list[str]:
     return list(save_annotation(ann, path, format=fmt) or [])
 
 
-def _detect(path: Path, entries: list[dict[str, Any]], digest: str) -> str:
+def _detect(path: Path, entries: list[dict[str, Any]], digest: str, *,
+            option: str = "--format") -> str:
     """The format of the file at ``path``: the one the journal recorded when it wrote these
     very bytes (``after`` is their digest), else the one its content tells. Both told and
     different (a journal edited by hand) is an error: reading the file as the journal
-    says would rewrite it in that format."""
+    says would rewrite it in that format. ``option``: the command's format option, which
+    the errors name."""
     from hmtt.datasets.formats import detect_format, format_names
     from hmtt.errors import FormatError
 
@@ -251,10 +253,10 @@ def _detect(path: Path, entries: list[dict[str, Any]], digest: str) -> str:
     names = ", ".join(format_names())
     if recorded is None and told is None:
         raise AnnotationError(f"{path}: cannot tell its format from the content, and its journal "
-                              f"does not record one; give it with --format (one of {names}).")
+                              f"does not record one; give it with {option} (one of {names}).")
     if recorded is not None and told is not None and recorded != told:
         raise AnnotationError(f"{path}: its journal records a {recorded} file, its content is "
-                              f"{told}; give the format with --format (one of {names}).")
+                              f"{told}; give the format with {option} (one of {names}).")
     return recorded or told
 
 
@@ -431,8 +433,8 @@ def unsaved_summary(wanted: Annotation, saved: Annotation) -> str | None:
     return diff_summary(d) if d else None
 
 
-def read_annotation(path: str | os.PathLike[str], format: str | None = None
-                    ) -> tuple[Annotation, tuple[Target, ...], str]:
+def read_annotation(path: str | os.PathLike[str], format: str | None = None, *,
+                    option: str = "--format") -> tuple[Annotation, tuple[Target, ...], str]:
     """An annotation file as the edit commands see it, for commands that only read it
     (``stats``, ``convert``, ``review``): ``(annotation, pending, format)``.
 
@@ -440,14 +442,15 @@ def read_annotation(path: str | os.PathLike[str], format: str | None = None
     journal recorded when it wrote these very bytes, else the content's), and the targets
     the journal's last entry keeps waiting for a region are added while the file is the one
     that entry wrote (``pending`` lists them). Nothing is locked or written: a journal that
-    a crash left to repair is repaired by the next edit."""
+    a crash left to repair is repaired by the next edit. ``option``: the command's format
+    option, named when the format cannot be told."""
     p = Path(path)
     if not p.is_file():
         raise AnnotationError(f"{p}: no such annotation file.")
     journal = Journal(journal_path(p))
     entries = journal.read()[0]
     digest = sha256_file(p)
-    fmt = format or _detect(p, entries, digest)
+    fmt = format or _detect(p, entries, digest, option=option)
     ann = _load(p, fmt)
     if entries and entries[-1].get("after") == digest:
         ann, pending = _with_pending(ann, entries[-1], journal.path)

@@ -76,7 +76,7 @@ def register(subparsers) -> None:
 def cmd_stats(args: argparse.Namespace) -> int:
     from hmtt.annotate.store import read_annotation
 
-    ann, pending, fmt = read_annotation(args.file, args.from_format)
+    ann, pending, fmt = read_annotation(args.file, args.from_format, option="--from")
     stats = dict(ann.stats())
     stats["pending"] = len(pending)
     if args.json:
@@ -97,7 +97,7 @@ def cmd_convert(args: argparse.Namespace) -> int:
     from hmtt.datasets.formats import output_format, save_annotation
 
     dst = args.to_format or output_format(args.output)
-    ann, _, src = read_annotation(args.input, args.from_format)
+    ann, _, src = read_annotation(args.input, args.from_format, option="--from")
     dropped = save_annotation(ann, args.output, dst)
     for d in dropped:
         print(f"hmtt-annotate convert: warning: {src} -> {dst} loses {d}", file=sys.stderr)

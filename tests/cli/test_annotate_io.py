@@ -101,6 +101,19 @@ def test_convert_errors(tmp_path, capsys):
     assert code == 1 and "missing.xml" in err
 
 
+def test_an_unknown_format_names_the_option_stats_and_convert_take(tmp_path, capsys):
+    # they said 'give it with --format', an option stats and convert refuse (exit 2)
+    src = tmp_path / "x.dat"
+    src.write_text("")  # an empty MOT file: no content to tell its format by
+    for argv in (["stats", str(src)], ["convert", str(src), str(tmp_path / "y.xml")]):
+        code, _, err = _run(capsys, *argv)
+        assert code == 1 and f"{src}: cannot tell its format" in err, argv
+        assert "give it with --from (one of " in err and "--format" not in err, argv
+        assert _run(capsys, *argv, "--from", "mot")[0] == 0, argv
+    code, _, err = _run(capsys, "review", str(src))
+    assert code == 1 and "give it with --format (one of " in err  # review's option
+
+
 def test_validate_exit_codes_and_messages(tmp_path, capsys):
     good = tmp_path / "ok.txt"
     good.write_text("1,1,0,0,1,1\n2,1,1,0,1,1\n")
