@@ -63,8 +63,8 @@ try:
 except ImportError:  # pragma: no cover - not on Linux
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["FileLock", "AnnotationStore", "read_annotation", "journal_path", "lock_path",
-           "describe_entry",
+__all__ = ["FileLock", "AnnotationStore", "read_annotation", "JournalWarning", "journal_path",
+           "lock_path", "describe_entry",
            "unsaved_summary"]
 
 _STARTING_GRACE_S = 10.0  # an empty lock younger than this is being created, not stale
@@ -433,6 +433,11 @@ def unsaved_summary(wanted: Annotation, saved: Annotation) -> str | None:
     return diff_summary(d) if d else None
 
 
+class JournalWarning(UserWarning):
+    """A journal that a command which only reads the annotation could not use (corrupt, or
+    written by a newer hmtt): the file is read without it."""
+
+
 def read_annotation(path: str | os.PathLike[str], format: str | None = None, *,
                     option: str = "--format") -> tuple[Annotation, tuple[Target, ...], str]:
     """An annotation file as the edit commands see it, for commands that only read it
@@ -442,13 +447,22 @@ def read_annotation(path: str | os.PathLike[str], format: str | None = None, *,
     journal recorded when it wrote these very bytes, else the content's), and the targets
     the journal's last entry keeps waiting for a region are added while the file is the one
     that entry wrote (``pending`` lists them). Nothing is locked or written: a journal that
-    a crash left to repair is repaired by the next edit. ``option``: the command's format
+    a crash left to repair is repaired by the next edit; one that cannot be read (a corrupt
+    line, a newer version), which an edit refuses, is a :class:`JournalWarning`, and the file
+    is read as its content says, without pending targets. ``option``: the command's format
     option, named when the format cannot be told."""
     p = Path(path)
     if not p.is_file():
         raise AnnotationError(f"{p}: no such annotation file.")
     journal = Journal(journal_path(p))
-    entries = journal.read()[0]
+    try:
+        entries = journal.read()[0]
+    except AnnotationError as exc:  # the file itself is intact: read it, say what is missing
+        import warnings
+
+        warnings.warn(f"{exc} {p} is read without it (no targets waiting for a region).",
+                      JournalWarning, stacklevel=2)
+        entries = []
     digest = sha256_file(p)
     fmt = format or _detect(p, entries, digest, option=option)
     ann = _load(p, fmt)

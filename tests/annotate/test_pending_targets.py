@@ -13,6 +13,7 @@ from hmtt.annotate.store import AnnotationStore, journal_path
 from hmtt.annotations import Kind
 from hmtt.cli.annotate import main
 from hmtt.datasets.formats import load_annotation
+from hmtt.errors import AnnotationError
 
 SEQ = "synth:groups:0:64x64:6"
 PER_FRAME = ("cvat", "pets", "mot", "caviar")
@@ -280,3 +281,29 @@ def test_stats_reads_an_empty_mot_file_made_by_init_and_drops_pending_after_an_o
     assert main(["stats", str(gt), "--json"]) == 0
     stats = json.loads(capsys.readouterr().out)
     assert (stats["targets"], stats["pending"]) == (1, 0)  # its own target 5 only
+
+
+def test_stats_convert_and_review_read_a_file_whose_journal_is_corrupt(tmp_path, capsys):
+    # since they read through read_annotation (c5de149) a corrupt journal line refused
+    # them ('move the journal away to keep editing (the annotation file itself is
+    # intact)', exit 1): read-only commands that had read the intact file before
+    gt = tmp_path / "GT.xml"
+    assert main(["init", SEQ, "--out", str(gt), "-q"]) == 0
+    for argv in (["add-target", str(gt), "1", "-q"],
+                 ["set-region", str(gt), "1", "2", "box", "1", "2", "3", "4", "-q"]):
+        assert main(argv) == 0
+    journal = journal_path(gt)
+    lines = journal.read_text().split("\n")
+    journal.write_text("\n".join(["{garbage", *lines[1:]]))
+    capsys.readouterr()
+    assert main(["stats", str(gt), "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert (json.loads(out)["objects"], json.loads(out)["pending"]) == (1, 0)
+    assert f"hmtt-annotate: warning: {journal}, line 1: corrupt journal entry" in err
+    assert f"{gt} is read without it" in err
+    assert main(["convert", str(gt), str(tmp_path / "out.txt"), "-q"]) == 0
+    assert (tmp_path / "out.txt").read_text().startswith("3,1,1,2,3,4")
+    assert main(["review", str(gt), "-q"]) == 0
+    with pytest.raises(AnnotationError, match="corrupt journal entry"):  # an edit still refuses
+        with AnnotationStore(gt):
+            pass
