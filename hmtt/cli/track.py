@@ -147,7 +147,7 @@ def _handle(args: argparse.Namespace) -> int:
     if args.regions is not None and not entry.regions:  # it would track the whole image
         raise HmttError(f"tracker {args.tracker!r} does not use scene regions; drop --regions")
     check_out_dir(args.out)
-    if maps is not None and args.save_maps is not True:
+    if maps is not None:  # OUT/classmaps too: a file there would fail after the run
         check_out_dir(maps, "--save-maps")
     for p in (txt, xml):
         if p.is_dir():

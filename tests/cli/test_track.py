@@ -203,6 +203,15 @@ def test_output_problems_fail_before_the_run(tmp_path, capsys, monkeypatch):
     (out / "tracks.xml").mkdir(parents=True)
     assert track.main(["synth:groups:0", "--out", str(out), "--quiet"]) == 1
     assert "is a folder" in capsys.readouterr().err and not (out / "tracks.txt").exists()
+    # the default OUT/classmaps a file: it was not checked, so the run wrote tracks.txt and
+    # tracks.xml and then failed with a raw '[Errno 17] File exists'
+    o3 = tmp_path / "o3"
+    o3.mkdir()
+    (o3 / "classmaps").write_text("keep")
+    assert track.main(["synth:groups:0", "--out", str(o3), "--quiet", "--save-maps"]) == 1
+    err = capsys.readouterr().err
+    assert f"--save-maps {o3 / 'classmaps'}: exists and is not a folder" in err
+    assert sorted(p.name for p in o3.iterdir()) == ["classmaps"]
 
 
 def test_a_failing_writer_leaves_the_previous_pair_of_outputs(tmp_path, monkeypatch):
