@@ -51,7 +51,7 @@ class MeanShiftConfig:
     max_iterations: int = 20  # stop after this many iterations (Algorithm 5)
     appearance_gate: float = 3.0  # κ_ABT: d < μ + κ_ABT σ (eq. 5.50, default)
     min_gate_sigma: float = 0.02  # floor of σ in the gate while statistics are young (default)
-    min_gate_samples: int = 3  # a feature with fewer self-similarity samples is left out of the fusion while one with enough is in the pool (addition; 1 = every feature, §5.5.6.6)
+    min_gate_samples: int = 3  # a feature with fewer self-similarity samples is left out of the fusion while one with enough is in the pool (addition; 0 = every feature, §5.5.6.6)
     outlier_sigma: float = 2.0  # position outliers beyond this many σ are dropped (§5.5.6.6, default)
 
     def __post_init__(self) -> None:
@@ -65,8 +65,8 @@ class MeanShiftConfig:
                 raise ValueError(f"{name} must be in [0, 1]. Got {v}.")
         if self.max_iterations < 1:
             raise ValueError(f"max_iterations must be >= 1. Got {self.max_iterations}.")
-        if self.min_gate_samples < 1:
-            raise ValueError(f"min_gate_samples must be >= 1. Got {self.min_gate_samples}.")
+        if self.min_gate_samples < 0:
+            raise ValueError(f"min_gate_samples must be >= 0. Got {self.min_gate_samples}.")
 
 
 @dataclass(frozen=True, slots=True)

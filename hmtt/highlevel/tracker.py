@@ -958,6 +958,7 @@ class HighLevelTracker:
         bins = feature_bins(window, cfg.appearance.n_bins, feats)
         results: list[MeanShiftResult] = []
         gates: list[tuple[float, float]] = []
+        samples: list[int] = []
         bg_hists = (target_histograms(background, start, features=feats, cfg=cfg.appearance)
                     if cfg.bin_weighting and background is not None else None)
         for k, f in enumerate(feats):
@@ -975,10 +976,10 @@ class HighLevelTracker:
             r = mean_shift(bins[k], model, start, pixel_weights=pixel_w, origin=(x0, y0),
                            n_bins=cfg.appearance.n_bins, cfg=ms)
             results.append(r)
-            mu, sigma, _ = h.pool.similarity_stats(f)
+            mu, sigma, n = h.pool.similarity_stats(f)
             gates.append((mu, sigma))
-        pos, keep = fuse_positions(results, gates, ms,
-                                   samples=[h.pool.similarity_stats(f)[2] for f in feats])
+            samples.append(n)
+        pos, keep = fuse_positions(results, gates, ms, samples=samples)
         if pos is None:
             # no run survived the gates: the target is not found; it stays where it was last
             # seen (no extrapolation, which would carry a lost target away) and its velocity

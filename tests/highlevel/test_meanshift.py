@@ -87,5 +87,8 @@ def test_fusion_leaves_out_features_too_young_to_gate():
     # a new tracker's pool is all young: every feature gates, as without samples
     assert fuse_positions(rs, gates, cfg, samples=[1, 1, 2, 2])[1] == \
         fuse_positions(rs, gates, cfg)[1]
+    # 0: every feature gates, a just-selected one (no sample yet) too
+    off = MeanShiftConfig(appearance_gate=3.0, min_gate_sigma=0.02, min_gate_samples=0)
+    assert fuse_positions(rs, gates, off, samples=[40, 25, 0, 0])[1] == fuse_positions(rs, gates, off)[1]
     with pytest.raises(ValueError, match="min_gate_samples"):
-        MeanShiftConfig(min_gate_samples=0)
+        MeanShiftConfig(min_gate_samples=-1)
