@@ -441,7 +441,7 @@ class JournalWarning(UserWarning):
 def read_annotation(path: str | os.PathLike[str], format: str | None = None, *,
                     option: str = "--format") -> tuple[Annotation, tuple[Target, ...], str]:
     """An annotation file as the edit commands see it, for commands that only read it
-    (``stats``, ``convert``, ``review``): ``(annotation, pending, format)``.
+    (``stats``, ``convert``, ``review``, ``masks``): ``(annotation, pending, format)``.
 
     The format is the one :class:`AnnotationStore` would use (``format``, else the one the
     journal recorded when it wrote these very bytes, else the content's), and the targets

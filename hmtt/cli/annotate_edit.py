@@ -469,11 +469,11 @@ def _size(text: str) -> tuple[int, int]:
 def _cmd_masks(args) -> int:
     from hmtt.annotate.masks import export_masks, mask_sources, remove_stale_masks
     from hmtt.annotate.script import _ids, parse_frames
+    from hmtt.annotate.store import read_annotation
     from hmtt.cli._common import check_out_dir
-    from hmtt.datasets.formats import load_annotation
 
     check_out_dir(args.out)  # before any mask is built
-    ann = load_annotation(args.gt_file, args.format)
+    ann = read_annotation(args.gt_file, args.format)[0]
     width = height = None
     if args.size:
         width, height = _size(args.size)

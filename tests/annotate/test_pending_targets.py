@@ -307,3 +307,14 @@ def test_stats_convert_and_review_read_a_file_whose_journal_is_corrupt(tmp_path,
     with pytest.raises(AnnotationError, match="corrupt journal entry"):  # an edit still refuses
         with AnnotationStore(gt):
             pass
+
+
+def test_masks_reads_a_mot_file_that_only_its_journal_names(tmp_path, capsys):
+    gt = _init(tmp_path, "mot", capsys)  # empty: the content alone cannot tell its format
+    other = tmp_path / "other.mot"
+    other.write_bytes(gt.read_bytes())  # the same bytes, no journal
+    assert main(["masks", str(other), "--out", str(tmp_path / "x"), "--size", "64x64",
+                 "-q"]) == 1
+    assert "cannot tell its format" in capsys.readouterr().err
+    assert main(["masks", str(gt), "--out", str(tmp_path / "m"), "--size", "64x64", "-q"]) == 0
+    assert json.loads((tmp_path / "m" / "index.json").read_text())["records"] == []
