@@ -88,6 +88,16 @@ def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "
     atomic_write_bytes(path, text.encode(encoding), parents=parents)
 
 
+def atomic_write_all(files, *, parents: bool = True) -> None:
+    """Write several files, each atomically (``files``: path → bytes, or str written as
+    UTF-8), their folders made unless ``parents`` is False. Build every output first and
+    write them with this, so that a failing build leaves the earlier run's files as they
+    were rather than a mix of two runs."""
+    for path, data in files.items():
+        atomic_write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data,
+                           parents=parents)
+
+
 def sha256_file(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
     """Hex SHA-256 of a file's content."""
     h = hashlib.sha256()

@@ -23,7 +23,7 @@ from typing import Iterable
 
 import numpy as np
 
-from hmtt._io import atomic_write_bytes, atomic_write_text
+from hmtt._io import atomic_write_all, atomic_write_text
 from hmtt._progress import progress
 from hmtt.annotate.edits import mask_origin
 from hmtt.annotations import Annotation, Kind, TargetRecord
@@ -212,9 +212,7 @@ def export_masks(ann: Annotation, out_dir: str | Path, *, width: int | None = No
         files.append(entry)
     index = {"width": W, "height": H, "sequence": ann.sequence.name, "records": files}
     index_text = json.dumps(index, indent=1, sort_keys=True) + "\n"
-    for p, data in pngs.items():
-        p.parent.mkdir(parents=True, exist_ok=True)  # OUT and its per-target folders
-        atomic_write_bytes(p, data)
+    atomic_write_all(pngs)  # OUT and its per-target folders made
     out.mkdir(parents=True, exist_ok=True)  # also when no record was selected
     atomic_write_text(out / "index.json", index_text)
     return index

@@ -101,6 +101,16 @@ def check_out_dir(path, option: str = "--out") -> None:
             return
 
 
+def check_regions_used(tracker: str, regions) -> None:
+    """HmttError when ``--regions`` is given to a tracker that does not use scene regions
+    (pf, baseline): it would track the whole image, silently."""
+    from hmtt.errors import HmttError
+    from hmtt.pipeline import get_tracker
+
+    if regions is not None and not get_tracker(tracker).regions:
+        raise HmttError(f"tracker {tracker!r} does not use scene regions; drop --regions")
+
+
 def print_json(obj: Any) -> None:
     """Deterministic JSON on stdout."""
     sys.stdout.write(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence as Seq
 
-from hmtt._io import atomic_write_text
+from hmtt._io import atomic_write_all, atomic_write_text
 from hmtt.annotations import Annotation
 from hmtt.cli._common import (UsageError, add_common, add_skip_corrupt, check_out_dir,
                               print_json)
@@ -820,9 +820,7 @@ def write_outputs(result: BenchmarkResult, *, figures: bool = True, command: str
     texts[files["report.html"]] = render_benchmark_report(report, figures=figures)
     for path in stale:
         path.unlink(missing_ok=True)
-    for path, text in texts.items():
-        path.parent.mkdir(parents=True, exist_ok=True)  # sequences/NAME of a comparison
-        atomic_write_text(path, text)
+    atomic_write_all(texts)  # sequences/NAME of a comparison made
     result.files = files
 
 

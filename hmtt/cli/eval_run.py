@@ -31,10 +31,11 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from hmtt._io import atomic_write_text
+from hmtt._io import atomic_write_all
 from hmtt.annotations import Annotation
 from hmtt.cli._common import (UsageError, add_common, add_mot_preprocessing, add_skip_corrupt,
-                              check_out_dir, format_choices, positive_int, print_json)
+                              check_out_dir, check_regions_used, format_choices, positive_int,
+                              print_json)
 from hmtt.datasets.spec import SEQUENCE_HELP, SYNTH_SPEC
 from hmtt.errors import HmttError
 
@@ -465,8 +466,7 @@ def evaluate_run(out_dir: str | Path, *, gt: Annotation, result: Annotation, seq
         parameters=params, versions=versions, inputs=checks, notes=notes,
         n_frames=len(frames))
     texts["report.html"] = render_report(data, figures=figures)
-    for name, text in texts.items():
-        atomic_write_text(files[name], text)
+    atomic_write_all({files[name]: text for name, text in texts.items()})
     times["report"] = time.perf_counter() - t0
 
     if recording:
@@ -569,8 +569,7 @@ def compare_runs(run_dirs: Sequence[str | Path], out_dir: str | Path, *,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = {name: out / name for name in texts}
-    for name, text in texts.items():
-        atomic_write_text(files[name], text)
+    atomic_write_all({files[name]: text for name, text in texts.items()})
     return {"runs": runs, "files": {name: str(path) for name, path in files.items()}}
 
 
@@ -623,12 +622,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.pred:
         args.tracker = args.tracker or DEFAULT_TRACKER
         _check_tracker(args.tracker)  # before the (possibly long) sequence opening
-        if getattr(args, "regions", None) is not None:
-            from hmtt.pipeline import get_tracker
-
-            if not getattr(get_tracker(args.tracker), "regions", True):  # they'd be ignored
-                raise HmttError(f"tracker {args.tracker!r} does not use scene regions; drop "
-                                "--regions")
+        check_regions_used(args.tracker, getattr(args, "regions", None))
     sequence = open_sequence(args.sequence, skip_corrupt=getattr(args, "skip_corrupt", False))
     gt, gt_path = _load_gt(args, sequence)
     timings: dict[str, float] = {}

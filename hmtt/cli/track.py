@@ -14,8 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import (add_common, add_skip_corrupt, check_out_dir, make_parser,
-                              print_json, run)
+from hmtt.cli._common import (add_common, add_skip_corrupt, check_out_dir, check_regions_used,
+                              make_parser, print_json, run)
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import HmttError
 
@@ -116,11 +116,10 @@ def encode_class_maps(class_maps) -> dict[str, bytes]:
 
 
 def _write_pngs(pngs: dict[str, bytes], out_dir: Path) -> int:
-    from hmtt._io import atomic_write_bytes
+    from hmtt._io import atomic_write_all
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    for name, data in pngs.items():
-        atomic_write_bytes(out_dir / name, data)
+    atomic_write_all({out_dir / name: data for name, data in pngs.items()})
     return len(pngs)
 
 
@@ -144,8 +143,7 @@ def _handle(args: argparse.Namespace) -> int:
     # what would fail only after the (possibly long) run, checked before it
     if maps is not None and not entry.class_maps:
         raise HmttError(f"tracker {args.tracker!r} produces no class maps; drop --save-maps")
-    if args.regions is not None and not entry.regions:  # it would track the whole image
-        raise HmttError(f"tracker {args.tracker!r} does not use scene regions; drop --regions")
+    check_regions_used(args.tracker, args.regions)
     check_out_dir(args.out)
     if maps is not None:  # OUT/classmaps too: a file there would fail after the run
         check_out_dir(maps, "--save-maps")

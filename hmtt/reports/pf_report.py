@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Iterable
 
-from hmtt._io import atomic_write_bytes
+from hmtt._io import atomic_write_all
 
 __all__ = ["THESIS_TABLE_6_1_LINES", "THESIS_TABLE_6_2_LINES", "THESIS_TABLE_6_3_LINES",
            "THESIS_QUOTES", "thesis_tables", "plot_lost_samples", "plot_series", "render_html",
@@ -373,8 +373,6 @@ def write_report(result: dict, out_dir: str | os.PathLike[str]) -> dict[str, Pat
     files["report"] = ("pf_report.html",
                        render_html(result, figures, versions=software_versions()).encode("utf-8"))
     out.mkdir(parents=True, exist_ok=True)
-    paths: dict[str, Path] = {}
-    for name, (file_name, data) in files.items():
-        paths[name] = out / file_name
-        atomic_write_bytes(paths[name], data)
+    paths = {name: out / file_name for name, (file_name, _) in files.items()}
+    atomic_write_all({paths[name]: data for name, (_, data) in files.items()})
     return paths

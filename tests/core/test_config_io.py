@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from hmtt._io import atomic_open, atomic_write_text, sha256_file
+from hmtt._io import atomic_open, atomic_write_all, atomic_write_text, sha256_file
 from hmtt.config import config_from_dict, config_to_dict, dumps_toml, load_config, save_config
 from hmtt.errors import ConfigError
 
@@ -93,3 +93,12 @@ def test_atomic_write_respects_umask(tmp_path):
         assert (p.stat().st_mode & 0o777) == 0o644
     finally:
         os.umask(old)
+
+
+def test_atomic_write_all_writes_text_and_bytes_and_makes_folders(tmp_path):
+    a, b = tmp_path / "a.txt", tmp_path / "sub" / "deeper" / "b.bin"
+    atomic_write_all({a: "é\n", b: b"\x00\x01"})
+    assert a.read_bytes() == "é\n".encode("utf-8") and b.read_bytes() == b"\x00\x01"
+    assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["a.txt", "b.bin"]
+    with pytest.raises(FileNotFoundError):  # parents=False: the folder must exist
+        atomic_write_all({tmp_path / "none" / "c.txt": "x"}, parents=False)
