@@ -173,7 +173,8 @@ register_tracker("baseline", "hmtt.pipeline:run_baseline",
 
 def get_tracker(name: str) -> TrackerEntry:
     if name not in TRACKERS:
-        raise ConfigError(f"unknown tracker {name!r}; valid trackers are {tracker_names()}")
+        raise ConfigError(f"unknown tracker {name!r}; valid trackers are "
+                          f"{', '.join(tracker_names())}")
     return TRACKERS[name]
 
 

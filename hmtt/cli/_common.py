@@ -101,6 +101,17 @@ def check_out_dir(path, option: str = "--out") -> None:
             return
 
 
+def check_tracker_name(name: str, option: str = "--tracker", hint: str = "") -> None:
+    """UsageError (exit 2) naming ``option`` and the registered trackers when ``name`` is
+    not one of them; ``hint`` is appended to the message."""
+    from hmtt.pipeline import TRACKERS
+
+    if name not in TRACKERS:
+        names = ", ".join(sorted(TRACKERS)) or "none (no tracker is installed yet)"
+        raise UsageError(f"{option}: unknown tracker {name!r}; available trackers: "
+                         f"{names}.{hint}")
+
+
 def check_regions_used(tracker: str, regions) -> None:
     """HmttError when ``--regions`` is given to a tracker that does not use scene regions
     (pf, baseline): it would track the whole image, silently."""

@@ -206,19 +206,12 @@ def _run_tracker(name: str, seq, quiet: bool):
     ``get_tracker(name)(sequence, quiet=...)`` returns an object whose ``result`` is an
     Annotation) and mark its records as tracker-made keyframes to review."""
     from hmtt.annotations import Annotation, Source
+    from hmtt.cli._common import check_tracker_name
     from hmtt.errors import HmttError
+    from hmtt.pipeline import get_tracker
 
-    try:
-        from hmtt import pipeline  # type: ignore[attr-defined]
-    except ImportError:
-        pipeline = None
-    reg = dict(getattr(pipeline, "TRACKERS", None) or {}) if pipeline is not None else {}
-    if name not in reg:
-        names = ", ".join(sorted(reg)) or "none (no tracker is installed yet)"
-        raise HmttError(f"unknown tracker {name!r}; available trackers: {names}.")
-    get = getattr(pipeline, "get_tracker", None)
-    run = get(name) if get is not None else reg[name]
-    out = run(seq, quiet=quiet)
+    check_tracker_name(name, "--from-tracker")
+    out = get_tracker(name)(seq, quiet=quiet)
     result = out if isinstance(out, Annotation) else getattr(out, "result", None)
     if not isinstance(result, Annotation):
         raise HmttError(f"tracker {name!r} returned {type(out).__name__}, not an annotation.")
@@ -237,6 +230,10 @@ def _cmd_init(args) -> int:
 
     if sum(map(bool, (args.from_file, args.from_tracker, args.from_sequence_gt))) > 1:
         raise AnnotationError("give one of --from, --from-tracker, --from-sequence-gt.")
+    if args.from_tracker:
+        from hmtt.cli._common import check_tracker_name
+
+        check_tracker_name(args.from_tracker, "--from-tracker")  # before opening the sequence
     seq = open_sequence(args.sequence, skip_corrupt=args.skip_corrupt)
     info = seq.info()
     spec = args.sequence

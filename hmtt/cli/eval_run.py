@@ -34,8 +34,8 @@ import numpy as np
 from hmtt._io import atomic_write_all
 from hmtt.annotations import Annotation
 from hmtt.cli._common import (UsageError, add_common, add_mot_preprocessing, add_skip_corrupt,
-                              check_out_dir, check_regions_used, format_choices, positive_int,
-                              print_json)
+                              check_out_dir, check_regions_used, check_tracker_name,
+                              format_choices, positive_int, print_json)
 from hmtt.datasets.spec import SEQUENCE_HELP, SYNTH_SPEC
 from hmtt.errors import HmttError
 
@@ -82,11 +82,7 @@ def available_trackers() -> list[str]:
 
 
 def _check_tracker(name: str) -> None:
-    reg = _registry()
-    if name not in reg:
-        names = ", ".join(sorted(reg)) or "none (no tracker is installed yet)"
-        raise HmttError(f"unknown tracker {name!r}; available trackers: {names}. To score "
-                        "another tracker's output, pass it with --pred.")
+    check_tracker_name(name, hint=" To score another tracker's output, pass it with --pred.")
 
 
 def _class_colours(names: Mapping[int, str]) -> dict[int, tuple[int, ...]]:

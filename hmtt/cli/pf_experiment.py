@@ -38,7 +38,10 @@ def _add_arguments(p) -> None:
                    help="T, frames per run, >= 2 (default 300)")
     p.add_argument("--samples", type=int_at_least(2), default=None,
                    help="N, samples, >= 2 (default: the --config file's n_samples, else 100)")
-    p.add_argument("--scenario", default="pf-crossing", help="synthetic scenario (default pf-crossing)")
+    from hmtt.datasets.synth import SCENARIOS
+
+    p.add_argument("--scenario", default="pf-crossing", choices=sorted(SCENARIOS),
+                   help="synthetic scenario (default pf-crossing)")
     p.add_argument("--conditions", nargs="+", choices=sorted(CONDITIONS),
                    default=["full", "no-normalisation", "no-regularisation"],
                    help="conditions to run (default: all three)")

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from hmtt.cli._common import (add_common, add_skip_corrupt, check_out_dir, check_regions_used,
-                              make_parser, print_json, run)
+                              check_tracker_name, make_parser, print_json, run)
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import HmttError
 
@@ -137,6 +137,7 @@ def _handle(args: argparse.Namespace) -> int:
     from hmtt.datasets.formats import hmtt_xml, mot
     from hmtt.pipeline import get_tracker, with_low_level
 
+    check_tracker_name(args.tracker)
     entry = get_tracker(args.tracker)
     maps = args.out / "classmaps" if args.save_maps is True else args.save_maps
     txt, xml = args.out / "tracks.txt", args.out / "tracks.xml"

@@ -254,7 +254,7 @@ def test_init_from_file_and_tracker_errors(capsys, tmp_path, seq_dir):
     assert code == 1 and "1 record(s) lie outside the sequence's frames 0..11" in err
     code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "t.xml", "--from-tracker",
                        "nosuch")
-    assert code == 1 and "unknown tracker 'nosuch'; available trackers:" in err
+    assert code == 2 and "--from-tracker: unknown tracker 'nosuch'; available trackers:" in err
     code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "t.xml", "--from", src,
                        "--from-tracker", "hmtt")
     assert code == 1 and "give one of" in err
@@ -327,7 +327,7 @@ def test_init_from_tracker(capsys, tmp_path, seq_dir, monkeypatch):
     assert [(i["check"], i["frame"], i["end_frame"]) for i in json.loads(text)["issues"]] == [
         ("unreviewed", 0, 11)]
     code, _, err = run(capsys, "init", seq_dir, "--out", tmp_path / "x.xml", "--from-tracker", "hmtt")
-    assert code == 1 and "available trackers: fake" in err
+    assert code == 2 and "available trackers: fake" in err
 
 
 def test_bad_steps_and_a_non_utf8_script(capsys, gt, tmp_path):

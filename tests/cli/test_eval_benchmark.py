@@ -506,7 +506,7 @@ name = "ghost"
     assert rows[("folder", "baseline")]["status"] == "error"
     assert "no_such_key" in rows[("folder", "baseline")]["message"]
     assert rows[("folder", "ghost")]["message"].startswith(
-        "ConfigError: unknown tracker 'ghost'; valid trackers are ['baseline', 'hmtt', ")
+        "ConfigError: unknown tracker 'ghost'; valid trackers are baseline, hmtt, ")
     folder = out / "runs" / "folder" / "baseline"
     assert sorted(p.name for p in folder.iterdir()) == ["config.toml", "error.txt"]
     assert doc["wins_and_losses"]["text"] == []  # the reference (hmtt) has no run

@@ -225,8 +225,8 @@ def test_run_with_pred_writes_every_output(tmp_path, capsys):
 def test_run_failures_are_clear(tmp_path, capsys):
     seq, pred = _mot_folder(tmp_path, n=3)
     out = tmp_path / "o"
-    # no tracker installed under that name: exit 1 naming the available ones
-    assert _eval_main(["run", str(seq), "--tracker", "nope", "--out", str(out), "-q"]) == 1
+    # no tracker installed under that name: a usage error naming the available ones
+    assert _eval_main(["run", str(seq), "--tracker", "nope", "--out", str(out), "-q"]) == 2
     err = capsys.readouterr().err
     assert "unknown tracker 'nope'; available trackers:" in err
     # --tracker and --pred are exclusive; --out is required: usage errors

@@ -24,3 +24,11 @@ def test_an_output_folder_that_is_a_file_is_refused_before_the_experiment(tmp_pa
         assert err.startswith(f"hmtt-eval pf-experiment: error: --out {out}: ")
         assert "not a folder" in err and "Errno" not in err
     assert afile.read_text() == "keep"
+
+
+def test_an_unknown_scenario_is_a_usage_error_naming_the_known_ones(tmp_path, capsys):
+    # it exited 1, from inside the first run
+    assert main(["--out", str(tmp_path / "o"), "--scenario", "nope", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--scenario" in err and "'nope'" in err and "pf-crossing" in err
+    assert not (tmp_path / "o").exists()

@@ -66,9 +66,11 @@ def test_llt_writes_mot_and_xml_with_the_right_frame_numbers(tmp_path, capsys):
 
 def test_unknown_tracker_lists_the_valid_ones(tmp_path, capsys):
     rc = track.main([str(_folder(tmp_path)), "--out", str(tmp_path / "o"), "--tracker", "nope"])
-    assert rc == 1
+    assert rc == 2  # a usage error, as an unknown name is in hmtt-eval benchmark
     err = capsys.readouterr().err
-    assert "unknown tracker 'nope'" in err and "'llt'" in err
+    # the option named, the names listed as text (it printed a Python list, exit 1)
+    assert "--tracker: unknown tracker 'nope'; available trackers: baseline, hmtt, llt, pf." in err
+    assert not (tmp_path / "o").exists()
 
 
 def test_short_sequence_and_bad_regions_fail_clearly(tmp_path, capsys):
