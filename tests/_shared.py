@@ -43,3 +43,28 @@ def require(path: Path) -> Path:
     if not path.exists():
         pytest.skip(f"shared data file missing: {path}")
     return path
+
+
+def never(what: str):
+    """A stand-in for a step that must not run: it fails the test with ``what``."""
+    def call(*args, **kwargs):
+        raise AssertionError(what)
+    return call
+
+
+def file_in_the_way(tmp_path: Path) -> tuple[Path, tuple[Path, Path]]:
+    """A file ``afile`` (holding "keep") and the two --out folders it blocks: itself and a
+    folder under it."""
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    return afile, (afile, afile / "sub")
+
+
+def write_previous(out: Path, names) -> dict[str, bytes]:
+    """Files of an earlier run under ``out`` (each holding "previous NAME"), returned as
+    name → bytes to compare with afterwards."""
+    previous = {n: f"previous {n}\n".encode() for n in names}
+    for n, data in previous.items():
+        (out / n).parent.mkdir(parents=True, exist_ok=True)
+        (out / n).write_bytes(data)
+    return previous

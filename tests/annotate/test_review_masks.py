@@ -12,6 +12,7 @@ from hmtt.annotate.masks import export_masks, record_masks
 from hmtt.annotate.review import ReviewConfig, review
 from hmtt.annotations import (Annotation, Event, EventKind, SequenceInfo, Source, TargetRecord)
 from hmtt.geometry import Box, Ellipse, Polygon
+from _shared import write_previous
 
 SEQ = SequenceInfo("r", 100, 80, 25.0, 0, 30)
 
@@ -109,11 +110,8 @@ def test_a_record_that_fails_leaves_the_previous_export(tmp_path):
     from hmtt.errors import AnnotationError
 
     out = tmp_path / "m"
-    previous = {n: f"previous {n}\n".encode() for n in ("index.json", "full/t0001/000000.png",
-                                                        "visible/t0001/000000.png")}
-    for n, data in previous.items():
-        (out / n).parent.mkdir(parents=True, exist_ok=True)
-        (out / n).write_bytes(data)
+    previous = write_previous(out, ("index.json", "full/t0001/000000.png",
+                                    "visible/t0001/000000.png"))
     listing = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
     ann = Annotation(SEQ, records=(TargetRecord(0, 1, box=Box(10, 10, 20, 20)),
                                    TargetRecord(1, 1, box=Box(10, 10, 20, 20),

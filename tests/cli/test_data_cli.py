@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from hmtt.cli.data import _preview_numbers, main
+from _shared import file_in_the_way, never
 
 CAVIAR = "caviar_EnterExitCrossingPaths1front"
 
@@ -200,13 +201,9 @@ def test_an_output_folder_that_is_a_file_is_refused_before_the_scene_is_generate
         capsys, synth, tmp_path, monkeypatch, command):
     # it failed at the first frame written, with a raw "[Errno 20] Not a directory:
     # 'AFILE/frames'"
-    def never(*a, **k):
-        raise AssertionError("generated the scene")
-
-    monkeypatch.setattr(synth, "generate", never)
-    afile = tmp_path / "afile"
-    afile.write_text("keep")
-    for out in (afile, afile / "sub"):
+    monkeypatch.setattr(synth, "generate", never("generated the scene"))
+    afile, outs = file_in_the_way(tmp_path)
+    for out in outs:
         code, _, err = _run(capsys, [*command, "--out", str(out), "--quiet"])
         assert code == 1, out
         assert err.startswith(f"hmtt-data: error: --out {out}: ") and "not a folder" in err

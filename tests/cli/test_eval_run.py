@@ -15,6 +15,7 @@ from hmtt.annotations import Annotation, Source, TargetRecord
 from hmtt.cli import eval_run
 from hmtt.errors import HmttError
 from hmtt.geometry import Box
+from _shared import file_in_the_way, never
 
 
 def _case() -> tuple[Annotation, Annotation]:
@@ -271,13 +272,9 @@ def test_compare_into_a_file_is_refused_before_the_runs_are_read(tmp_path, capsy
     # it failed with a raw "[Errno 17] File exists" / "[Errno 20] Not a directory"
     run = _write_run(tmp_path / "a", {"MOTA": 0.8})
 
-    def never(*a, **k):
-        raise AssertionError("read the runs")
-
-    monkeypatch.setattr(eval_run, "compare_runs", never)
-    afile = tmp_path / "afile"
-    afile.write_text("keep")
-    for out in (afile, afile / "sub"):
+    monkeypatch.setattr(eval_run, "compare_runs", never("read the runs"))
+    afile, outs = file_in_the_way(tmp_path)
+    for out in outs:
         assert _eval_main(["compare", str(run), "--out", str(out), "-q"]) == 1, out
         err = capsys.readouterr().err
         assert f"error: --out {out}: " in err and "not a folder" in err and "Errno" not in err

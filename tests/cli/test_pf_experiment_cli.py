@@ -4,6 +4,7 @@ report are tested in tests/pf/test_pf_report.py)."""
 from __future__ import annotations
 
 from hmtt.cli.pf_experiment import main
+from _shared import file_in_the_way, never
 
 
 def test_an_output_folder_that_is_a_file_is_refused_before_the_experiment(tmp_path, capsys,
@@ -12,13 +13,9 @@ def test_an_output_folder_that_is_a_file_is_refused_before_the_experiment(tmp_pa
     # Not a directory" for a folder under a file)
     import hmtt.pf.experiment
 
-    def never(*a, **k):
-        raise AssertionError("ran the experiment")
-
-    monkeypatch.setattr(hmtt.pf.experiment, "run_experiment", never)
-    afile = tmp_path / "afile"
-    afile.write_text("keep")
-    for out in (afile, afile / "sub"):
+    monkeypatch.setattr(hmtt.pf.experiment, "run_experiment", never("ran the experiment"))
+    afile, outs = file_in_the_way(tmp_path)
+    for out in outs:
         assert main(["--out", str(out), "--seeds", "0", "--frames", "3", "--quiet"]) == 1, out
         err = capsys.readouterr().err
         assert err.startswith(f"hmtt-eval pf-experiment: error: --out {out}: ")

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from hmtt.cli import track
+from _shared import write_previous
 
 
 def _folder(tmp_path, n=40, first=5, h=60, w=80):
@@ -246,11 +247,7 @@ def test_a_failing_class_map_leaves_the_previous_outputs(tmp_path, monkeypatch):
 
     seq = _folder(tmp_path)
     out = tmp_path / "out"
-    previous = {n: f"previous {n}\n".encode() for n in ("tracks.txt", "tracks.xml",
-                                                        "classmaps/classmap_000005.png")}
-    for n, data in previous.items():
-        (out / n).parent.mkdir(parents=True, exist_ok=True)
-        (out / n).write_bytes(data)
+    previous = write_previous(out, ("tracks.txt", "tracks.xml", "classmaps/classmap_000005.png"))
 
     def boom(*a, **k):
         raise RuntimeError("colouring crashed")
