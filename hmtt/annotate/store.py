@@ -451,23 +451,31 @@ def read_annotation(path: str | os.PathLike[str], format: str | None = None, *,
     line, a newer version), which an edit refuses, is a :class:`JournalWarning`, and the file
     is read as its content says, without pending targets. ``option``: the command's format
     option, named when the format cannot be told."""
+    import warnings
+
     p = Path(path)
     if not p.is_file():
         raise AnnotationError(f"{p}: no such annotation file.")
     journal = Journal(journal_path(p))
+
+    def without_journal(exc: AnnotationError) -> None:  # the file itself is intact
+        warnings.warn(f"{exc} {p} is read without it (no targets waiting for a region).",
+                      JournalWarning, stacklevel=3)
+
     try:
         entries = journal.read()[0]
-    except AnnotationError as exc:  # the file itself is intact: read it, say what is missing
-        import warnings
-
-        warnings.warn(f"{exc} {p} is read without it (no targets waiting for a region).",
-                      JournalWarning, stacklevel=2)
+    except AnnotationError as exc:
+        without_journal(exc)
         entries = []
     digest = sha256_file(p)
     fmt = format or _detect(p, entries, digest, option=option)
     ann = _load(p, fmt)
     if entries and entries[-1].get("after") == digest:
-        ann, pending = _with_pending(ann, entries[-1], journal.path)
+        try:
+            ann, pending = _with_pending(ann, entries[-1], journal.path)
+        except AnnotationError as exc:  # its pending list edited by hand
+            without_journal(exc)
+            return ann, (), fmt
         return ann, pending, fmt
     return ann, (), fmt
 

@@ -318,3 +318,21 @@ def test_masks_reads_a_mot_file_that_only_its_journal_names(tmp_path, capsys):
     assert "cannot tell its format" in capsys.readouterr().err
     assert main(["masks", str(gt), "--out", str(tmp_path / "m"), "--size", "64x64", "-q"]) == 0
     assert json.loads((tmp_path / "m" / "index.json").read_text())["records"] == []
+
+
+def test_read_only_commands_read_a_file_whose_pending_list_was_edited_by_hand(tmp_path, capsys):
+    # as with a corrupt journal line: the edit commands refuse it, stats/convert/review/masks
+    # read the intact file without it and say so (stats failed with exit 1)
+    gt = _init(tmp_path, "pets", capsys)
+    assert main(["add-target", str(gt), "-q"]) == 0
+    jp = journal_path(gt)
+    lines = jp.read_text().splitlines()
+    last = json.loads(lines[-1])
+    last["pending"] = [{"id": 1.7}]
+    jp.write_text("\n".join(lines[:-1] + [json.dumps(last)]) + "\n")
+    capsys.readouterr()
+    assert main(["stats", str(gt), "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert (json.loads(out)["targets"], json.loads(out)["pending"]) == (0, 0)
+    assert "bad 'pending' targets" in err and f"{gt} is read without it" in err
+    assert main(["set-region", str(gt), "0", "3", "box", "1", "2", "3", "4", "-q"]) == 1
