@@ -23,7 +23,7 @@ from typing import Iterable
 
 import numpy as np
 
-from hmtt._io import atomic_write_all, atomic_write_text
+from hmtt._io import atomic_write_all
 from hmtt._progress import progress
 from hmtt.annotate.edits import mask_origin
 from hmtt.annotations import Annotation, Kind, TargetRecord
@@ -211,8 +211,7 @@ def export_masks(ann: Annotation, out_dir: str | Path, *, width: int | None = No
             entry[f"{which}_pixels"] = m.area
         files.append(entry)
     index = {"width": W, "height": H, "sequence": ann.sequence.name, "records": files}
+    # OUT and its per-target folders made (OUT also when no record was selected); the index last
     index_text = json.dumps(index, indent=1, sort_keys=True) + "\n"
-    atomic_write_all(pngs)  # OUT and its per-target folders made
-    out.mkdir(parents=True, exist_ok=True)  # also when no record was selected
-    atomic_write_text(out / "index.json", index_text)
+    atomic_write_all({**pngs, out / "index.json": index_text})
     return index

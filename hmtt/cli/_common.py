@@ -115,7 +115,6 @@ def check_tracker_name(name: str, option: str = "--tracker", hint: str = "") -> 
 def check_regions_used(tracker: str, regions) -> None:
     """HmttError when ``--regions`` is given to a tracker that does not use scene regions
     (pf, baseline): it would track the whole image, silently."""
-    from hmtt.errors import HmttError
     from hmtt.pipeline import get_tracker
 
     if regions is not None and not get_tracker(tracker).regions:

@@ -206,12 +206,10 @@ def _run_tracker(name: str, seq, quiet: bool):
     ``get_tracker(name)(sequence, quiet=...)`` returns an object whose ``result`` is an
     Annotation) and mark its records as tracker-made keyframes to review."""
     from hmtt.annotations import Annotation, Source
-    from hmtt.cli._common import check_tracker_name
     from hmtt.errors import HmttError
     from hmtt.pipeline import get_tracker
 
-    check_tracker_name(name, "--from-tracker")
-    out = get_tracker(name)(seq, quiet=quiet)
+    out = get_tracker(name)(seq, quiet=quiet)  # name checked by _cmd_init
     result = out if isinstance(out, Annotation) else getattr(out, "result", None)
     if not isinstance(result, Annotation):
         raise HmttError(f"tracker {name!r} returned {type(out).__name__}, not an annotation.")

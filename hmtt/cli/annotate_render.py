@@ -7,8 +7,8 @@ import math
 import sys
 from pathlib import Path
 
-from hmtt.cli._common import (EXIT_OK, add_common, add_skip_corrupt, format_choices,
-                              positive_int, print_json)
+from hmtt.cli._common import (EXIT_OK, add_common, add_skip_corrupt, check_out_dir,
+                              format_choices, positive_int, print_json)
 from hmtt.annotations import Kind
 from hmtt.datasets.spec import SEQUENCE_HELP
 from hmtt.errors import AnnotationError, SequenceError
@@ -146,7 +146,6 @@ def render(ann, seq, first: int | None, last: int | None, out: Path, *, sheet: b
 
 def _run(args) -> int:
     from hmtt.datasets import open_sequence
-    from hmtt.cli._common import check_out_dir
     from hmtt.datasets.formats import load_annotation
 
     check_out_dir(args.out)  # before the annotation and the sequence are read

@@ -133,7 +133,7 @@ def write_class_maps(class_maps, out_dir: Path) -> int:
 def _handle(args: argparse.Namespace) -> int:
     from hmtt.annotations import Kind
     from hmtt.datasets import open_sequence
-    from hmtt._io import atomic_write_bytes, atomic_write_text
+    from hmtt._io import atomic_write_all
     from hmtt.datasets.formats import hmtt_xml, mot
     from hmtt.pipeline import get_tracker, with_low_level
 
@@ -166,9 +166,7 @@ def _handle(args: argparse.Namespace) -> int:
         if out.class_maps is None:  # a registry entry that says otherwise
             raise HmttError(f"tracker {args.tracker!r} produced no class maps")
         pngs = encode_class_maps(out.class_maps)
-    args.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(txt, txt_data)
-    atomic_write_bytes(xml, xml_data)
+    atomic_write_all({txt: txt_data, xml: xml_data})
     summary = dict(out.summary, sequence=seq.name, tracks_txt=str(txt), tracks_xml=str(xml))
     if pngs is not None:
         summary["class_maps"] = str(maps)

@@ -34,7 +34,7 @@ from lxml import etree
 from hmtt.errors import FormatError, UnsafeXMLError
 
 __all__ = ["DEFAULT_MAX_BYTES", "size_limit", "parse_xml", "read_bounded", "make_parser",
-           "source_name"]
+           "source_name", "as_utf8"]
 
 DEFAULT_MAX_BYTES = 512 * 1024 * 1024
 """Largest XML document accepted by default (bytes): 512 MiB."""
@@ -112,19 +112,19 @@ def read_bounded(path: str | os.PathLike[str], limit: int) -> bytes:
     return data
 
 
-def _scan_text(data: bytes) -> bytes:
-    """The bytes to scan for declarations: re-encode UTF-16/32 documents as UTF-8 so an
-    attacker cannot hide ``<!ENTITY`` behind a wide encoding."""
+def as_utf8(data: bytes) -> bytes:
+    """``data`` re-encoded as UTF-8 when it is a UTF-16/32 document (with a byte-order mark,
+    or without one when it starts with ``<`` in that encoding), else unchanged. Used to scan
+    for declarations (an attacker cannot hide ``<!ENTITY`` behind a wide encoding) and by
+    :func:`hmtt.datasets.formats.detect_format` on a file's head (which may end mid-character:
+    undecodable bytes are replaced)."""
     for bom, enc in _BOMS:
         if data.startswith(bom):
             return data[len(bom):].decode(enc, errors="replace").encode("utf-8")
     head = data[:4]
     if len(head) == 4 and (head[0] == 0 or head[1] == 0):  # BOM-less wide encodings
         for enc in ("utf-32-be", "utf-32-le", "utf-16-be", "utf-16-le"):
-            try:
-                text = data.decode(enc)
-            except UnicodeDecodeError:
-                continue
+            text = data.decode(enc, errors="replace")
             if text.lstrip().startswith("<"):
                 return text.encode("utf-8")
     return data
@@ -135,7 +135,7 @@ def _line_of(data: bytes, pos: int) -> int:
 
 
 def _reject_declarations(data: bytes, name: str) -> None:
-    scan = _scan_text(data)
+    scan = as_utf8(data)
     m = _ENTITY_RE.search(scan)
     if m:
         raise UnsafeXMLError("the document declares an entity (<!ENTITY ...>); entity "

@@ -364,15 +364,13 @@ def write_report(result: dict, out_dir: str | os.PathLike[str]) -> dict[str, Pat
                                                                   "no-normalisation") if c in result["runs"]],
                                     ylabel="normalised error", title="error",
                                     hline=result["config"]["lost_threshold"])
-    # name → (file name, bytes), all rendered before any is written: a step that fails
-    # leaves the previous run's files as they were, not new figures beside an old report
-    files: dict[str, tuple[str, bytes]] = {
-        name: (f"{name}.png", data) for name, data in figures.items()}
-    files["results"] = ("results.json", (json.dumps(json_clean(result), indent=1, sort_keys=True,
-                                                    allow_nan=False) + "\n").encode("utf-8"))
-    files["report"] = ("pf_report.html",
-                       render_html(result, figures, versions=software_versions()).encode("utf-8"))
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {name: out / file_name for name, (file_name, _) in files.items()}
-    atomic_write_all({paths[name]: data for name, (_, data) in files.items()})
+    # all rendered before any is written: a step that fails leaves the previous run's files
+    # as they were, not new figures beside an old report
+    paths = {name: out / f"{name}.png" for name in figures}
+    paths["results"], paths["report"] = out / "results.json", out / "pf_report.html"
+    data: dict[Path, bytes | str] = {paths[name]: png for name, png in figures.items()}
+    data[paths["results"]] = json.dumps(json_clean(result), indent=1, sort_keys=True,
+                                        allow_nan=False) + "\n"
+    data[paths["report"]] = render_html(result, figures, versions=software_versions())
+    atomic_write_all(data)
     return paths

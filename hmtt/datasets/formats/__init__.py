@@ -24,7 +24,6 @@ defaults to ``hmtt``. A writer returns the list of what the target format could 
 
 from __future__ import annotations
 
-import codecs
 import os
 import re
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ from pathlib import Path
 from typing import Callable
 
 from hmtt.annotations import Annotation
+from hmtt.datasets.xmlsafe import as_utf8
 from hmtt.errors import FormatError
 
 __all__ = ["FORMATS", "FormatSpec", "load_annotation", "save_annotation", "detect_format",
@@ -85,8 +85,6 @@ def _spec(name: str) -> FormatSpec:
 
 
 _ROOT_RE = re.compile(rb"<([A-Za-z_][\w.\-]*)")
-_WIDE_BOMS = ((codecs.BOM_UTF32_LE, "utf-32-le"), (codecs.BOM_UTF32_BE, "utf-32-be"),
-              (codecs.BOM_UTF16_LE, "utf-16-le"), (codecs.BOM_UTF16_BE, "utf-16-be"))
 _HEAD_BYTES = 1 << 16
 
 
@@ -133,17 +131,7 @@ def detect_format(path: str | os.PathLike[str]) -> str:
             head = fh.read(_HEAD_BYTES)
     except OSError as exc:
         raise FormatError(f"cannot read file: {exc.strerror or exc}", path=str(p)) from None
-    for bom, codec in _WIDE_BOMS:  # UTF-16/32 XML (which xmlsafe reads): look at it as UTF-8
-        if head.startswith(bom):
-            head = head[len(bom):].decode(codec, errors="ignore").encode("utf-8")
-            break
-    else:
-        if len(head) >= 4 and (head[0] == 0 or head[1] == 0):  # BOM-less UTF-16/32 (xmlsafe too)
-            for codec in ("utf-32-be", "utf-32-le", "utf-16-be", "utf-16-le"):
-                text = head.decode(codec, errors="ignore")
-                if text.lstrip().startswith("<"):
-                    head = text.encode("utf-8")
-                    break
+    head = as_utf8(head)  # UTF-16/32 XML, which xmlsafe reads, looked at as UTF-8
     stripped = head.lstrip(b"\xef\xbb\xbf \t\r\n")
     if stripped.startswith(b"<"):
         tag = _root_tag(stripped)

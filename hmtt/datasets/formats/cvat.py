@@ -94,6 +94,12 @@ def _frame_step(text: str | None, path, el) -> int:
     return parse_int(val, "frame_filter step", path, el, min_value=1)
 
 
+def _count(el, what: str, path) -> int | None:
+    """The whole number >= 0 an optional meta element holds (None when absent or blank)."""
+    text = None if el is None else element_text(el, path).strip()
+    return parse_int(text, what, path, el, min_value=0) if text else None
+
+
 def _read_meta(meta, path, out_attrs: dict[str, str]) -> dict:
     """Sequence information of ``<meta><task>`` (a task export) or ``<meta><job>`` (a job
     export, whose ``original_size`` sits under ``<meta>``); ``start``/``step`` map CVAT's
@@ -108,17 +114,14 @@ def _read_meta(meta, path, out_attrs: dict[str, str]) -> dict:
     name = child_text(task, "name", path)
     if name is not None:
         info["name"] = name.strip()
-    size = task.find("size")
-    if size is not None and element_text(size, path).strip():
-        info["n_frames"] = parse_int(element_text(size, path), "task size", path, size,
-                                     min_value=0)
+    if (v := _count(task.find("size"), "task size", path)) is not None:
+        info["n_frames"] = v
     for k in _TASK_KEYS:
         v = child_text(task, k, path)
         if v is not None and v.strip():
             out_attrs[f"{C}task.{k}"] = v.strip()
-    el = task.find("start_frame")
-    if el is not None and element_text(el, path).strip():
-        info["start"] = parse_int(element_text(el, path), "start_frame", path, el, min_value=0)
+    if (v := _count(task.find("start_frame"), "start_frame", path)) is not None:
+        info["start"] = v
     el = task.find("frame_filter")
     if el is not None:
         info["step"] = _frame_step(element_text(el, path), path, el)
@@ -127,10 +130,8 @@ def _read_meta(meta, path, out_attrs: dict[str, str]) -> dict:
         osz = meta.find("original_size")
     if osz is not None:
         for k in ("width", "height"):
-            el = osz.find(k)
-            if el is not None and element_text(el, path).strip():
-                info[k] = parse_int(element_text(el, path), f"original_size {k}", path, el,
-                                    min_value=0)
+            if (v := _count(osz.find(k), f"original_size {k}", path)) is not None:
+                info[k] = v
     labels = [(child_text(lb, "name", path) or "").strip()
               for lb in task.iterfind("labels/label")]
     if labels:
