@@ -145,6 +145,7 @@ class _HLT:
     created: int
     llts: set[int] = field(default_factory=set)
     origin_llt: int | None = None  # the LLT it was instantiated from
+    fragment_llts: set[int] = field(default_factory=set)  # LLTs taken as fragments of its person (_fragment_host)
     pool: ModelPool | None = None
     members: set[int] = field(default_factory=set)
     interaction: InteractionState = field(default_factory=InteractionState)
@@ -382,11 +383,13 @@ class HighLevelTracker:
         LLTs with an observation, confirmed first, then the best fit (lowest d²; ties: the
         lowest LLT id); an HLT with several LLTs (merged parts) takes the first that is not
         just a part of its target (:meth:`_partial`), else that best one."""
-        cands = [live[lid] for lid in sorted(h.llts)
-                 if lid in live and live[lid].observation is not None]
-        if not cands:
+        ids = [lid for lid in sorted(h.llts) if lid in live and live[lid].observation is not None]
+        if not ids:
             return None
-        cands.sort(key=lambda t: (t.confirmed, -(t.d2 or 0.0)), reverse=True)  # stable
+        # its fragments' LLTs (_fragment_host) after the others
+        ids.sort(key=lambda lid: (lid not in h.fragment_llts, live[lid].confirmed,
+                                  -(live[lid].d2 or 0.0)), reverse=True)  # stable
+        cands = [live[lid] for lid in ids]
         return next((t for t in cands if not self._partial(h, t, width, height)), cands[0])
 
     def _partial(self, h: _HLT, t, width: int, height: int) -> bool:
@@ -395,8 +398,10 @@ class HighLevelTracker:
         and not cut by the image border (a target leaving shrinks for real)."""
         if h.is_group or len(h.areas) < 3 or t.blob is None:
             return False
-        if h.abt_frames == 0 and t.age >= _PARTIAL_NEW_LLT:
-            return False  # its own established LLT: the target's blob itself changed
+        fragment = bool(h.fragment_llts) and t.track_id in h.fragment_llts
+        if h.abt_frames == 0 and t.age >= _PARTIAL_NEW_LLT and not fragment:
+            # its own established LLT (a fragment's never is): the target's blob changed
+            return False
         if _cut_by_border(t.blob.box, width, height):
             return False
         return t.blob.area < 0.5 * float(np.median(h.areas))
@@ -548,6 +553,10 @@ class HighLevelTracker:
             host = self._covered_target(under, parts)
             if host is not None:  # the other parts of that person merge into it
                 self._merge_parts(host, [pid for pid in under if pid != host], events)
+        if host is None and parent is None:
+            host = self._fragment_host(mask)
+            if host is not None:
+                self._hlts[host].fragment_llts.add(t.track_id)
         if host is not None:
             self._attach(self._hlts[host], t, image, foreground)
             return
@@ -704,6 +713,39 @@ class HighLevelTracker:
         if len(inside) != 1 or self._in_foreign_group(inside[0], x, y):
             return None  # none, several, or inside another group's area: ambiguous
         return inside[0]
+
+    def _fragment_host(self, mask: Mask) -> int | None:
+        """The one tracked single HLT whose person the new LLT's blob ``mask`` is a
+        fragment of, or None: the blob stands one above the other with the HLT's box
+        (within its horizontal extent, :func:`_stacked`), at most ``fragment_gap`` × the
+        box's height above or below it, and is smaller than ``split_min_area`` of the HLT's
+        ellipse (the legs or the head the segmentation cut off a camouflaged person, beyond
+        the HLT's ellipse and the LLT's gate). An extension of multiple LLT correspondence
+        (§5.5.9.2): "a LLT may be instantiated on a target already tracked" when camouflage
+        parts the silhouette; the LLT joins that HLT instead of starting a second one. None
+        when no HLT or several qualify, or a group tracker the HLT is not a member of holds
+        the blob's centre."""
+        cfg = self.config
+        if cfg.fragment_gap <= 0 or mask.area == 0:
+            return None
+        bb = mask.bounding_box()
+        cx, cy = bb.x + 0.5 * bb.w, bb.y + 0.5 * bb.h
+        found = []
+        for hid, h in sorted(self._hlts.items()):
+            if h.is_group or not h.tracked or h.pool is None:
+                continue
+            hb = h.box
+            if not _stacked(bb, hb):
+                continue
+            gap = max(bb.y - (hb.y + hb.h), hb.y - (bb.y + bb.h), 0.0)
+            if gap > cfg.fragment_gap * hb.h:
+                continue
+            if mask.area >= cfg.split_min_area * max(h.ellipse.area, 1.0):
+                continue
+            found.append(hid)
+        if len(found) != 1 or self._in_foreign_group(found[0], cx, cy):
+            return None
+        return found[0]
 
     def _colliding(self, ids: list[int]) -> list[int]:
         """Those of ``ids`` whose safety area (§5.5.7.1), at the predicted position,
@@ -901,7 +943,7 @@ class HighLevelTracker:
         if split.mask is not None and parent.mask is not None and split.mask.area > parent.mask.area:
             # the larger part keeps the parent's identity: it dominated the region the parent
             # tracked; the LLTs, regions and motion are exchanged, and the new target relearns
-            for a in ("llts", "ellipse", "box", "mask", "velocity"):
+            for a in ("llts", "fragment_llts", "ellipse", "box", "mask", "velocity"):
                 va, vb = getattr(parent, a), getattr(split, a)
                 setattr(parent, a, vb)
                 setattr(split, a, va)
@@ -1279,6 +1321,7 @@ class HighLevelTracker:
             for lid in part.llts:
                 self._llt_owner[lid] = host
             h.llts |= part.llts
+            h.fragment_llts |= part.fragment_llts
             part.llts = set()  # so that dropping it leaves their new owner in place
             self._remove(pid, events)
 

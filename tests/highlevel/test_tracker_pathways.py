@@ -758,3 +758,45 @@ def test_an_llt_on_a_target_with_its_own_llt_is_not_a_far_lost_target_recovered(
     t, host, far = scene()
     t._new_confirmed_llt(llt, image, None, [])
     assert t._llt_owner[llt.track_id] == 2
+
+
+def test_a_fragment_llt_below_a_tracked_person_joins_its_hlt():
+    # pf-crossing seed 1, frame 114: camouflage cuts target 1 at the thighs; its HLT follows
+    # the upper body and a confirmed LLT appears on the legs below it, beyond the HLT's
+    # ellipse, the merging ellipse and the LLT's gate. Multiple LLT correspondence
+    # (§5.5.9.2, extended): the legs' LLT joins the person's HLT; no second HLT
+    image = np.zeros((H, W, 3), np.uint8)
+    torso = Ellipse(40.0, 30.0, 50, 24, np.pi / 2)  # box rows 5..55, area 942 px²
+    legs = _rect_blob(35, 65, 10, 20)  # 200 px < 25 % of 942, rows 65..84: a 10 px gap
+    llt = _confirmed_llt_on(legs)
+
+    def scene(cfg=HighLevelConfig()):
+        t = _tracker_with(torso, cfg=cfg)
+        t._frame, t._next_id = 20, 2
+        t._roi = t._roi_border = np.ones((H, W), bool)
+        t._hlts[1].tracked, t._hlts[1].scene = True, SceneStatus.INSIDE
+        return t
+
+    t = scene()
+    assert t._host(llt) is None and t._covered_target([]) is None
+    t._new_confirmed_llt(llt, image, None, [])
+    assert sorted(t._hlts) == [1] and t._llt_owner[llt.track_id] == 1
+    assert llt.track_id in t._hlts[1].llts and llt.track_id in t._hlts[1].fragment_llts
+    # a fragment LLT is never taken for the HLT's own established LLT: only a part of it
+    h = t._hlts[1]
+    h.areas = [900.0, 910.0, 905.0]
+    assert t._partial(h, llt, W, H)
+    # off: a second HLT, as before
+    t = scene(HighLevelConfig(fragment_gap=0.0))
+    t._new_confirmed_llt(llt, image, None, [])
+    assert sorted(t._hlts) == [1, 2]
+    # too far below the box (gap 10 > 0.15 x 50), beside the person, or under two people:
+    # no host
+    assert scene(HighLevelConfig(fragment_gap=0.15))._fragment_host(legs.mask) is None
+    assert scene()._fragment_host(_rect_blob(70, 65, 10, 20).mask) is None
+    t = scene()
+    t._hlts[2] = _HLT(2, False, torso, torso.bounding_box(), 0,
+                      pool=ModelPool(HighLevelConfig().appearance))
+    assert t._fragment_host(legs.mask) is None
+    # a blob as large as a quarter of the person is no fragment
+    assert scene()._fragment_host(_rect_blob(30, 62, 20, 20).mask) is None
