@@ -34,6 +34,7 @@ class HighLevelConfig:
     merge_fragments: bool = True  # top-down: merge small blobs inside a tracked target's ellipse into one observation (§5.5.9, default)
     merge_scale: float = 1.25  # a fragment's centre must lie inside the predicted ellipse scaled by this (default)
     fragment_gap: float = 0.75  # a new LLT's blob stacked with a tracked HLT's box, at most this × its height away and smaller than split_min_area of it, is a fragment of that person (§5.5.9.2 extension; 0: off, default)
+    fragment_box: bool = True  # an HLT's box joins the blobs its fragment LLTs observe this frame, stacked with its own (§5.5.9.2, default)
     min_hlt_area: float = 0.002  # an HLT is instantiated only for a blob of at least this share of the image area (§5.5.2, default)
     abt_min_foreground: float = 0.1  # ABT estimate of a non-occluded target needs this foreground share under its ellipse (motion cue, §5.5.6.3, default)
     group_memory: int = 50  # frames a single HLT lost while interacting still counts under a new blob for group instantiation, and an occluded group member in Algorithm 6's support map (§5.5.2, §5.5.9.1, default)

@@ -412,6 +412,8 @@ class HighLevelTracker:
         prev = h.ellipse
         h.ellipse = t.ellipse
         h.box = t.box if not h.is_group else (t.blob.box if t.blob is not None else t.box)
+        if not h.is_group and h.fragment_llts and self.config.fragment_box:
+            h.box = self._person_box(h, t)
         h.velocity = (float(t.state[1]), float(t.state[3]))
         h.observed = True
         h.tracked = True
@@ -430,6 +432,25 @@ class HighLevelTracker:
             self._update_appearance(h, image, foreground, silhouette=self._silhouette_full(
                 h.mask, image.shape[1], image.shape[0]))
         del prev
+
+    def _person_box(self, h: _HLT, t) -> Box:
+        """The box of single HLT ``h``'s person this frame: its observing LLT ``t``'s box
+        joined with the blobs of its fragment LLTs (:meth:`_fragment_host`) observed this
+        frame that stand one above the other with ``t``'s blob (one HLT, several LLTs of one
+        person, §5.5.9.2; the parts of a silhouette cut by camouflage, as the top-down
+        fragment merging of §5.5.9 joins those inside the ellipse). Only the box: the
+        ellipse, silhouette and appearance stay ``t``'s, the part the HLT follows (its
+        kernel in ABT)."""
+        box = t.box
+        x0, y0, x1, y1 = box.x, box.y, box.x + box.w, box.y + box.h
+        for lid in sorted(h.fragment_llts):
+            f = self._live_llts.get(lid)
+            if f is None or lid == t.track_id or f.observation is None or not _stacked(f.box, box):
+                continue
+            b = f.box
+            x0, y0 = min(x0, b.x), min(y0, b.y)
+            x1, y1 = max(x1, b.x + b.w), max(y1, b.y + b.h)
+        return Box(x0, y0, x1 - x0, y1 - y0)
 
     def _silhouette_full(self, mask: Mask | None, width: int, height: int) -> np.ndarray | None:
         return None if mask is None else mask.to_full(width, height)

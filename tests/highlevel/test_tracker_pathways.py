@@ -800,3 +800,40 @@ def test_a_fragment_llt_below_a_tracked_person_joins_its_hlt():
     assert t._fragment_host(legs.mask) is None
     # a blob as large as a quarter of the person is no fragment
     assert scene()._fragment_host(_rect_blob(30, 62, 20, 20).mask) is None
+
+
+def test_an_hlt_with_an_observed_fragment_llt_reports_the_whole_persons_box():
+    # pf-crossing seed 1 after frame 114: HLT 1 follows target 1's upper body in MBT and
+    # owns the legs' LLT (a fragment LLT); both observed this frame: the HLT's box is the
+    # person's (both LLTs' boxes), its ellipse stays the upper body's
+    from types import SimpleNamespace
+
+    def llt(track_id, x, y, w, h, observed=True):
+        blob = _rect_blob(x, y, w, h)
+        return SimpleNamespace(track_id=track_id, ellipse=blob.ellipse, box=blob.box,
+                               blob=blob, state=np.zeros(9), confirmed=False, age=20,
+                               observation=1 if observed else None, d2=0.0)
+
+    def scene(cfg=HighLevelConfig()):
+        t = _tracker_with(Ellipse(40.0, 30.0, 50, 24, np.pi / 2), cfg=cfg)
+        h = t._hlts[1]
+        h.llts, h.fragment_llts = {1, 2}, {2}
+        return t, h
+
+    image = np.zeros((H, W, 3), np.uint8)
+    upper = llt(1, 28, 5, 24, 50)  # rows 5..54
+    legs = llt(2, 35, 65, 10, 20)  # rows 65..84, within the upper body's columns
+    t, h = scene()
+    t._live_llts = {1: upper, 2: legs}
+    assert t._matching_llt(h, t._live_llts, W, H) is upper
+    t._motion_update(h, upper, image, None)
+    assert h.box == Box(28, 5, 24, 80) and h.ellipse == upper.ellipse
+    # the legs not observed this frame, standing beside the body, or the option off: the
+    # observing LLT's box
+    for live, cfg in (({1: upper, 2: llt(2, 35, 65, 10, 20, observed=False)}, HighLevelConfig()),
+                      ({1: upper, 2: llt(2, 80, 65, 10, 20)}, HighLevelConfig()),
+                      ({1: upper, 2: legs}, HighLevelConfig(fragment_box=False))):
+        t, h = scene(cfg)
+        t._live_llts = live
+        t._motion_update(h, upper, image, None)
+        assert h.box == upper.box
