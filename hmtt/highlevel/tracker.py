@@ -398,11 +398,15 @@ class HighLevelTracker:
         and not cut by the image border (a target leaving shrinks for real)."""
         if h.is_group or len(h.areas) < 3 or t.blob is None:
             return False
+        if _cut_by_border(t.blob.box, width, height):
+            return False
+        shrink = self.config.partial_major
+        if shrink and h.area_ellipses and t.ellipse.major < shrink * float(
+                np.median([e.major for e in h.area_ellipses])):
+            return True  # shorter than the person: a part, even on its own established LLT
         fragment = bool(h.fragment_llts) and t.track_id in h.fragment_llts
         if h.abt_frames == 0 and t.age >= _PARTIAL_NEW_LLT and not fragment:
             # its own established LLT (a fragment's never is): the target's blob changed
-            return False
-        if _cut_by_border(t.blob.box, width, height):
             return False
         return t.blob.area < 0.5 * float(np.median(h.areas))
 

@@ -4,6 +4,7 @@ before the LLT bank, Algorithm 6, and the side-by-side test of split detection."
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from hmtt.detection.blobs import blob_from_mask
 from hmtt.geometry import Box, Ellipse, Mask
@@ -156,6 +157,33 @@ def test_a_young_llt_on_a_part_of_the_target_is_a_partial_observation():
     assert not t._partial(h, at_border, W, H)
     h.areas = [1000.0, 1000.0]  # too little history to judge
     assert not t._partial(h, young, W, H)
+
+
+def test_an_own_llt_shorter_than_the_person_is_a_partial_observation():
+    # camouflage (§5.5.6, Fig. 5.50(b)): the HLT's own established LLT keeps a blob of
+    # nearly the person's area but only 45 of its usual 60 px height (the legs lost to the
+    # floor, the blob widened by the shadow): MBT would shrink the HLT, so ABT locates it
+    from types import SimpleNamespace
+
+    person = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
+    cfg = HighLevelConfig(partial_major=0.85)
+    t = _tracker_with(person, cfg=cfg)
+    h = t._hlts[1]
+    h.areas = [1000.0, 980.0, 1010.0]
+    h.area_ellipses = [person, Ellipse(40.0, 51.0, 62, 20, np.pi / 2),
+                       Ellipse(40.0, 49.0, 58, 21, np.pi / 2)]  # median major 60
+    blob = _rect_blob(30, 30, 20, 45)  # 900 px: not under half the usual area
+    short = SimpleNamespace(blob=blob, age=40, ellipse=Ellipse(40.0, 52.0, 45, 22, np.pi / 2))
+    tall = SimpleNamespace(blob=blob, age=40, ellipse=Ellipse(40.0, 52.0, 55, 22, np.pi / 2))
+    assert h.abt_frames == 0 and t._partial(h, short, W, H)  # 45 < 0.85 x 60 = 51
+    assert not t._partial(h, tall, W, H)  # 55 >= 51: the target's blob itself changed
+    at_border = SimpleNamespace(blob=_rect_blob(0, 30, 20, 45), age=40, ellipse=short.ellipse)
+    assert not t._partial(h, at_border, W, H)  # a target leaving shrinks for real
+    off = _tracker_with(person, cfg=HighLevelConfig(partial_major=0.0))
+    off._hlts[1].areas, off._hlts[1].area_ellipses = h.areas, h.area_ellipses
+    assert not off._partial(off._hlts[1], short, W, H)  # off: its own LLT is trusted
+    with pytest.raises(ValueError, match="partial_major"):
+        HighLevelConfig(partial_major=1.0)
 
 
 def test_a_target_joining_a_group_starts_a_grouping_stretch_with_each_member():
