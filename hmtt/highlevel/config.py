@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from hmtt.highlevel.appearance import AppearanceConfig
@@ -33,9 +34,9 @@ class HighLevelConfig:
     recovery_distance: float = 1.0  # a new LLT may take over an ABT-tracked HLT within this × max(h, w) of it (§5.5.8, default)
     merge_fragments: bool = True  # top-down: merge small blobs inside a tracked target's ellipse into one observation (§5.5.9, default)
     merge_scale: float = 1.25  # a fragment's centre must lie inside the predicted ellipse scaled by this (default)
-    fragment_gap: float = 0.75  # a new LLT's blob stacked with a tracked HLT's box, at most this × its height away and smaller than split_min_area of it, is a fragment of that person (§5.5.9.2 extension; 0: off, default)
-    fragment_box: bool = True  # an HLT's box joins the blobs its fragment LLTs observe this frame, stacked with its own (§5.5.9.2, default)
-    partial_major: float = 0.85  # a single HLT's observation (not cut by the border) whose ellipse major axis is below this × the median of its last 30 is a part of the person, even from its own established LLT: ABT instead (camouflage, §5.5.6; 0: off, addition)
+    fragment_gap: float = 0.75  # a new LLT's blob stacked with a tracked HLT's box, at most this × its height away and smaller than split_min_area of it, is a fragment of that person; released when it no longer is (§5.5.9.2 extended, addition; 0: off)
+    fragment_box: bool = True  # an HLT's box in MBT joins the boxes of its fragment LLTs observed this frame (§5.5.9.2 extended, addition)
+    partial_major: float = 0.85  # a single HLT's observation (not cut by the border) whose ellipse major axis is below this × the median of its last 30 is a part of the person, even from its own established LLT: ABT instead (camouflage, §5.5.6; addition; 0: off)
     min_hlt_area: float = 0.002  # an HLT is instantiated only for a blob of at least this share of the image area (§5.5.2, default)
     abt_min_foreground: float = 0.1  # ABT estimate of a non-occluded target needs this foreground share under its ellipse (motion cue, §5.5.6.3, default)
     group_memory: int = 50  # frames a single HLT lost while interacting still counts under a new blob for group instantiation, and an occluded group member in Algorithm 6's support map (§5.5.2, §5.5.9.1, default)
@@ -53,7 +54,7 @@ class HighLevelConfig:
             raise ValueError(f"split_min_area must be in (0, 1]. Got {self.split_min_area}.")
         if self.merge_scale < 1:
             raise ValueError(f"merge_scale must be >= 1. Got {self.merge_scale}.")
-        if self.fragment_gap < 0:
+        if not (math.isfinite(self.fragment_gap) and self.fragment_gap >= 0):
             raise ValueError(f"fragment_gap must be >= 0. Got {self.fragment_gap}.")
         if not 0 <= self.partial_major < 1:
             raise ValueError(f"partial_major must be in [0, 1). Got {self.partial_major}.")

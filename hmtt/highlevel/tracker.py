@@ -7,8 +7,8 @@ frame's observations *before* the LLT bank updates (top-down validation, Algorit
 1. **Matching module** (§5.5.1–5.5.2): an HLT whose LLT has a validated observation is in
    *motion-based tracking* (MBT): position and shape from the LLT, appearance updated while
    the LLT is confirmed — unless the LLT's blob is only a part of the target (a new LLT on
-   under half its usual silhouette area: :meth:`HighLevelTracker._partial`), when ABT
-   locates the target instead. A confirmed LLT without an HLT first tries to take over an existing
+   under half its usual silhouette area, or any LLT whose blob got much shorter:
+   :meth:`HighLevelTracker._partial`), when ABT locates the target instead. A confirmed LLT without an HLT first tries to take over an existing
    single HLT without observation (identity recovery, §5.5.8, and multiple LLT correspondence,
    §5.5.9.2); otherwise a new HLT is instantiated — a *group* tracker when it lies over a
    collision zone of existing targets, else a single target (*entering*, or *appearing* when
@@ -341,12 +341,13 @@ class HighLevelTracker:
         for t in llt_result.removed:
             owner = self._llt_owner.pop(t.track_id, None)
             if owner is not None and owner in self._hlts:
-                self._hlts[owner].llts.discard(t.track_id)
+                self._disown(self._hlts[owner], t.track_id)
         for lid in list(self._llt_owner):
             if lid not in live:
                 hid = self._llt_owner.pop(lid)
                 if hid in self._hlts:
-                    self._hlts[hid].llts.discard(lid)
+                    self._disown(self._hlts[hid], lid)
+        self._release_fragments(live)
 
         # 1. matching module: MBT for HLTs whose LLT has an observation (§5.5.2)
         for hid, h in sorted(self._hlts.items()):
@@ -394,17 +395,24 @@ class HighLevelTracker:
 
     def _partial(self, h: _HLT, t, width: int, height: int) -> bool:
         """Whether LLT ``t``'s blob is only a part of single HLT ``h``'s target (a head or
-        the legs the segmentation kept): much smaller than the target's recent silhouettes
-        and not cut by the image border (a target leaving shrinks for real)."""
-        if h.is_group or len(h.areas) < 3 or t.blob is None:
+        the legs the segmentation kept), when not cut by the image border (a target leaving
+        shrinks for real): much smaller than the target's recent silhouettes (a new LLT's,
+        or any after ABT), or, from any LLT, shorter than ``partial_major`` × their median
+        major axis (camouflage took the legs: the blob compacts, so its area need not fall);
+        a fragment LLT's (:meth:`_fragment_host`) always while there is no history to
+        judge."""
+        if h.is_group or t.blob is None:
             return False
+        fragment = bool(h.fragment_llts) and t.track_id in h.fragment_llts
+        if len(h.areas) < 3:
+            return fragment
         if _cut_by_border(t.blob.box, width, height):
             return False
         shrink = self.config.partial_major
-        if shrink and h.area_ellipses and t.ellipse.major < shrink * float(
-                np.median([e.major for e in h.area_ellipses])):
-            return True  # shorter than the person: a part, even on its own established LLT
-        fragment = bool(h.fragment_llts) and t.track_id in h.fragment_llts
+        if shrink and h.area_ellipses:
+            major = t.ellipse.major / float(np.median([e.major for e in h.area_ellipses]))
+            if major < shrink:
+                return True  # shorter than the person: a part, even on its own established LLT
         if h.abt_frames == 0 and t.age >= _PARTIAL_NEW_LLT and not fragment:
             # its own established LLT (a fragment's never is): the target's blob changed
             return False
@@ -439,10 +447,11 @@ class HighLevelTracker:
 
     def _person_box(self, h: _HLT, t) -> Box:
         """The box of single HLT ``h``'s person this frame: its observing LLT ``t``'s box
-        joined with the blobs of its fragment LLTs (:meth:`_fragment_host`) observed this
-        frame that stand one above the other with ``t``'s blob (one HLT, several LLTs of one
+        joined with the boxes of its fragment LLTs (:meth:`_fragment_host`) observed this
+        frame that stand one above the other with ``t``'s (one HLT, several LLTs of one
         person, §5.5.9.2; the parts of a silhouette cut by camouflage, as the top-down
-        fragment merging of §5.5.9 joins those inside the ellipse). Only the box: the
+        fragment merging of §5.5.9 joins those inside the ellipse). The LLTs' boxes (their
+        filtered ellipses' bounds, as every HLT box in MBT), not the blobs'. Only the box: the
         ellipse, silhouette and appearance stay ``t``'s, the part the HLT follows (its
         kernel in ABT)."""
         box = t.box
@@ -739,6 +748,39 @@ class HighLevelTracker:
             return None  # none, several, or inside another group's area: ambiguous
         return inside[0]
 
+    @staticmethod
+    def _disown(h: _HLT, lid: int) -> None:
+        h.llts.discard(lid)
+        h.fragment_llts.discard(lid)
+
+    def _fragment_of(self, h: _HLT, box: Box, area: float) -> bool:
+        """Whether a blob of bounding box ``box`` and ``area`` pixels can be a fragment of
+        single HLT ``h``'s person (:meth:`_fragment_host`): it stands one above the other
+        with the HLT's box (:func:`_stacked`), at most ``fragment_gap`` × the box's height
+        above or below it, and is smaller than ``split_min_area`` of the HLT's ellipse."""
+        cfg = self.config
+        hb = h.box
+        if not _stacked(box, hb):
+            return False
+        gap = max(box.y - (hb.y + hb.h), hb.y - (box.y + box.h), 0.0)
+        return (gap <= cfg.fragment_gap * hb.h
+                and area < cfg.split_min_area * max(h.ellipse.area, 1.0))
+
+    def _release_fragments(self, live) -> None:
+        """Fragment LLTs whose observation no longer passes :meth:`_fragment_of` against
+        their HLT (another person standing above or below it, or one that grew into a whole
+        person) leave it before matching: they are new confirmed LLTs without an HLT again,
+        and step 4 of the cycle decides (recovery, groups, a new HLT)."""
+        for hid, h in sorted(self._hlts.items()):
+            for lid in sorted(h.fragment_llts):
+                t = live.get(lid)
+                if t is None or t.observation is None or t.blob is None:
+                    continue
+                if not self._fragment_of(h, t.blob.mask.bounding_box(), float(t.blob.area)):
+                    self._disown(h, lid)
+                    if self._llt_owner.get(lid) == hid:
+                        del self._llt_owner[lid]
+
     def _fragment_host(self, mask: Mask) -> int | None:
         """The one tracked single HLT whose person the new LLT's blob ``mask`` is a
         fragment of, or None: the blob stands one above the other with the HLT's box
@@ -750,24 +792,13 @@ class HighLevelTracker:
         parts the silhouette; the LLT joins that HLT instead of starting a second one. None
         when no HLT or several qualify, or a group tracker the HLT is not a member of holds
         the blob's centre."""
-        cfg = self.config
-        if cfg.fragment_gap <= 0 or mask.area == 0:
+        if self.config.fragment_gap <= 0 or mask.area == 0:
             return None
         bb = mask.bounding_box()
         cx, cy = bb.x + 0.5 * bb.w, bb.y + 0.5 * bb.h
-        found = []
-        for hid, h in sorted(self._hlts.items()):
-            if h.is_group or not h.tracked or h.pool is None:
-                continue
-            hb = h.box
-            if not _stacked(bb, hb):
-                continue
-            gap = max(bb.y - (hb.y + hb.h), hb.y - (bb.y + bb.h), 0.0)
-            if gap > cfg.fragment_gap * hb.h:
-                continue
-            if mask.area >= cfg.split_min_area * max(h.ellipse.area, 1.0):
-                continue
-            found.append(hid)
+        found = [hid for hid, h in sorted(self._hlts.items())
+                 if not h.is_group and h.tracked and h.pool is not None
+                 and self._fragment_of(h, bb, float(mask.area))]
         if len(found) != 1 or self._in_foreign_group(found[0], cx, cy):
             return None
         return found[0]
@@ -1319,8 +1350,8 @@ class HighLevelTracker:
             h = self._hlts.get(hid) if hid is not None else None
             if h is None:
                 continue
-            h.llts.discard(lid)
-            if not h.is_group and not h.llts and h.origin_llt in gone:
+            self._disown(h, lid)
+            if not h.is_group and not (h.llts - h.fragment_llts) and h.origin_llt in gone:
                 self._remove(hid, events)
         for hid in sorted(set(followers)):
             h = self._hlts.get(hid)

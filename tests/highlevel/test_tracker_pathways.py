@@ -865,3 +865,46 @@ def test_an_hlt_with_an_observed_fragment_llt_reports_the_whole_persons_box():
         t._live_llts = live
         t._motion_update(h, upper, image, None)
         assert h.box == upper.box
+
+
+def test_a_fragment_llt_without_history_and_one_that_is_no_fragment_any_more():
+    # a fragment LLT never gives its HLT position and shape before the HLT has a history
+    # of its own to judge it by (an HLT just made or restarted); and one whose blob grew
+    # to a quarter of the person, or moved beside it, leaves the HLT before matching, a
+    # confirmed LLT without HLT again
+    from types import SimpleNamespace
+
+    torso = Ellipse(40.0, 30.0, 50, 24, np.pi / 2)
+    t = _tracker_with(torso)
+    h = t._hlts[1]
+    legs = _rect_blob(35, 65, 10, 20)
+    frag = SimpleNamespace(track_id=5, blob=legs, age=40, ellipse=legs.ellipse,
+                           observation=1)
+    h.llts, h.fragment_llts, t._llt_owner = {1, 5}, {5}, {1: 1, 5: 1}
+    h.areas = []
+    assert t._partial(h, frag, W, H)
+    own = SimpleNamespace(track_id=1, blob=_rect_blob(28, 5, 24, 50), age=40,
+                          ellipse=torso, observation=1)
+    assert not t._partial(h, own, W, H)
+    t._release_fragments({1: own, 5: frag})  # still a fragment: kept
+    assert h.fragment_llts == {5} and t._llt_owner[5] == 1
+    for blob in (_rect_blob(30, 62, 20, 20),  # 400 px >= 25 % of 942
+                 _rect_blob(70, 65, 10, 20)):  # beside the person
+        h.llts, h.fragment_llts, t._llt_owner = {1, 5}, {5}, {1: 1, 5: 1}
+        moved = SimpleNamespace(track_id=5, blob=blob, age=40, ellipse=blob.ellipse,
+                                observation=1)
+        t._release_fragments({1: own, 5: moved})
+        assert h.llts == {1} and h.fragment_llts == set() and t._llt_owner == {1: 1}
+
+
+def test_an_hlt_left_with_only_fragment_llts_goes_with_its_ghost():
+    # the ghost hand-back removes an HLT that followed only the ghost: a fragment LLT (a
+    # shadow blob under the ghost) does not keep it alive
+    e = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
+    t = _tracker_with(e)
+    h = t._hlts[1]
+    h.llts, h.fragment_llts, h.origin_llt = {7, 8}, {8}, 7
+    t._llt_owner = {7: 1, 8: 1}
+    t._frame = 12
+    t.hand_back([7])
+    assert 1 not in t._hlts and t._llt_owner == {}
