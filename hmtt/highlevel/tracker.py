@@ -400,9 +400,13 @@ class HighLevelTracker:
         or any after ABT), or, from any LLT, shorter than ``partial_major`` × their median
         major axis (camouflage took the legs: the blob compacts, so its area need not fall);
         a fragment LLT's (:meth:`_fragment_host`) always while there is no history to
-        judge."""
+        judge. Never once the HLT has been in ABT for ``max_abt_frames`` − 1 frames: a
+        person whose size changed for good (walking away, sitting down) would otherwise stay
+        "partial" until ABT alone loses it, and its own LLT would start a new identity."""
         if h.is_group or t.blob is None:
             return False
+        if h.abt_frames >= self.config.max_abt_frames - 1:
+            return False  # one frame before ABT alone would lose it: its LLT is the target now
         fragment = bool(h.fragment_llts) and t.track_id in h.fragment_llts
         if len(h.areas) < 3:
             return fragment
@@ -421,6 +425,7 @@ class HighLevelTracker:
     def _motion_update(self, h: _HLT, t, image: np.ndarray, foreground) -> None:
         if self._partial(h, t, image.shape[1], image.shape[0]):
             return  # not the whole target: ABT locates it this frame (its LLT stays)
+        stale = h.abt_frames >= self.config.max_abt_frames - 1  # _partial's patience ran out
         prev = h.ellipse
         h.ellipse = t.ellipse
         h.box = t.box if not h.is_group else (t.blob.box if t.blob is not None else t.box)
@@ -436,6 +441,8 @@ class HighLevelTracker:
         h.areas = (h.areas + [float(h.mask.area if h.mask is not None else t.ellipse.area)]
                    )[-_AREA_MEMORY:]
         h.area_ellipses = (h.area_ellipses + [t.ellipse])[-_AREA_MEMORY:]  # same frames
+        if stale:  # the sizes it was judged against are gone: start again from this one
+            _restart_areas(h)
         if h.is_group:
             h.mode = Mode.GROUP
             return

@@ -908,3 +908,30 @@ def test_an_hlt_left_with_only_fragment_llts_goes_with_its_ghost():
     t._frame = 12
     t.hand_back([7])
     assert 1 not in t._hlts and t._llt_owner == {}
+
+
+def test_a_target_whose_size_changed_for_good_is_its_llts_again_before_abt_loses_it():
+    # a person walking away from the camera shrinks below partial_major of its history:
+    # ABT follows it; one frame before ABT alone would count it lost (max_abt_frames) its
+    # own LLT is taken again and the size history starts over from that observation
+    from types import SimpleNamespace
+
+    person = Ellipse(40.0, 50.0, 60, 20, np.pi / 2)
+    cfg = HighLevelConfig(partial_major=0.85, max_abt_frames=20)
+    t = _tracker_with(person, cfg=cfg)
+    h = t._hlts[1]
+    h.areas, h.area_ellipses = [1000.0] * 3, [person] * 3
+    blob = _rect_blob(30, 30, 15, 37)
+    small = SimpleNamespace(track_id=1, blob=blob, age=40, confirmed=False,
+                            ellipse=Ellipse(40.0, 48.0, 40, 14, np.pi / 2),
+                            box=blob.box, state=np.zeros(9))
+    image = np.zeros((H, W, 3), np.uint8)
+    h.abt_frames = 18
+    assert t._partial(h, small, W, H)
+    t._motion_update(h, small, image, None)
+    assert h.ellipse == person  # still ABT's
+    h.abt_frames = 19
+    assert not t._partial(h, small, W, H)
+    t._motion_update(h, small, image, None)
+    assert h.ellipse == small.ellipse and h.abt_frames == 0
+    assert h.areas == [float(blob.mask.area)] and h.area_ellipses == [small.ellipse]
