@@ -405,9 +405,9 @@ class HighLevelTracker:
         "partial" until ABT alone loses it, and its own LLT would start a new identity."""
         if h.is_group or t.blob is None:
             return False
-        if h.abt_frames >= self.config.max_abt_frames - 1:
+        if self._patience_out(h):
             return False  # one frame before ABT alone would lose it: its LLT is the target now
-        fragment = bool(h.fragment_llts) and t.track_id in h.fragment_llts
+        fragment = t.track_id in h.fragment_llts
         if len(h.areas) < 3:
             return fragment
         if _cut_by_border(t.blob.box, width, height):
@@ -422,10 +422,15 @@ class HighLevelTracker:
             return False
         return t.blob.area < 0.5 * float(np.median(h.areas))
 
+    def _patience_out(self, h: _HLT) -> bool:
+        """Whether ``h`` has been in ABT so long that one more frame would lose it (the
+        limit of :meth:`_partial`)."""
+        return h.abt_frames >= self.config.max_abt_frames - 1
+
     def _motion_update(self, h: _HLT, t, image: np.ndarray, foreground) -> None:
         if self._partial(h, t, image.shape[1], image.shape[0]):
             return  # not the whole target: ABT locates it this frame (its LLT stays)
-        stale = h.abt_frames >= self.config.max_abt_frames - 1  # _partial's patience ran out
+        stale = self._patience_out(h)  # not partial for that reason: its history is stale
         prev = h.ellipse
         h.ellipse = t.ellipse
         h.box = t.box if not h.is_group else (t.blob.box if t.blob is not None else t.box)
@@ -461,16 +466,14 @@ class HighLevelTracker:
         filtered ellipses' bounds, as every HLT box in MBT), not the blobs'. Only the box: the
         ellipse, silhouette and appearance stay ``t``'s, the part the HLT follows (its
         kernel in ABT)."""
-        box = t.box
-        x0, y0, x1, y1 = box.x, box.y, box.x + box.w, box.y + box.h
+        x0, y0, x1, y1 = t.box.xyxy
         for lid in sorted(h.fragment_llts):
             f = self._live_llts.get(lid)
-            if f is None or lid == t.track_id or f.observation is None or not _stacked(f.box, box):
+            if f is None or lid == t.track_id or f.observation is None or not _stacked(f.box, t.box):
                 continue
-            b = f.box
-            x0, y0 = min(x0, b.x), min(y0, b.y)
-            x1, y1 = max(x1, b.x + b.w), max(y1, b.y + b.h)
-        return Box(x0, y0, x1 - x0, y1 - y0)
+            bx0, by0, bx1, by1 = f.box.xyxy
+            x0, y0, x1, y1 = min(x0, bx0), min(y0, by0), max(x1, bx1), max(y1, by1)
+        return Box.from_xyxy(x0, y0, x1, y1)
 
     def _silhouette_full(self, mask: Mask | None, width: int, height: int) -> np.ndarray | None:
         return None if mask is None else mask.to_full(width, height)
@@ -783,7 +786,7 @@ class HighLevelTracker:
                 t = live.get(lid)
                 if t is None or t.observation is None or t.blob is None:
                     continue
-                if not self._fragment_of(h, t.blob.mask.bounding_box(), float(t.blob.area)):
+                if not self._fragment_of(h, t.blob.box, float(t.blob.area)):
                     self._disown(h, lid)
                     if self._llt_owner.get(lid) == hid:
                         del self._llt_owner[lid]

@@ -145,15 +145,15 @@ def test_a_young_llt_on_a_part_of_the_target_is_a_partial_observation():
     h = t._hlts[1]
     h.areas = [1000.0, 980.0, 1010.0]
     part = _rect_blob(33, 40, 15, 17)  # 255 px < 50 % of the median 1000
-    young = SimpleNamespace(blob=part, age=2)
-    old = SimpleNamespace(blob=part, age=40)
+    young = SimpleNamespace(track_id=2, blob=part, age=2)
+    old = SimpleNamespace(track_id=2, blob=part, age=40)
     assert t._partial(h, young, W, H)
     assert not t._partial(h, old, W, H)  # its own established LLT: the blob itself changed
     h.abt_frames = 3  # after ABT any LLT re-acquiring it is checked
     assert t._partial(h, old, W, H)
-    whole = SimpleNamespace(blob=_rect_blob(31, 20, 20, 50), age=2)  # 1000 px
+    whole = SimpleNamespace(track_id=3, blob=_rect_blob(31, 20, 20, 50), age=2)  # 1000 px
     assert not t._partial(h, whole, W, H)
-    at_border = SimpleNamespace(blob=_rect_blob(0, 40, 15, 17), age=2)  # a target leaving
+    at_border = SimpleNamespace(track_id=4, blob=_rect_blob(0, 40, 15, 17), age=2)  # a target leaving
     assert not t._partial(h, at_border, W, H)
     h.areas = [1000.0, 1000.0]  # too little history to judge
     assert not t._partial(h, young, W, H)
@@ -173,11 +173,11 @@ def test_an_own_llt_shorter_than_the_person_is_a_partial_observation():
     h.area_ellipses = [person, Ellipse(40.0, 51.0, 62, 20, np.pi / 2),
                        Ellipse(40.0, 49.0, 58, 21, np.pi / 2)]  # median major 60
     blob = _rect_blob(30, 30, 20, 45)  # 900 px: not under half the usual area
-    short = SimpleNamespace(blob=blob, age=40, ellipse=Ellipse(40.0, 52.0, 45, 22, np.pi / 2))
-    tall = SimpleNamespace(blob=blob, age=40, ellipse=Ellipse(40.0, 52.0, 55, 22, np.pi / 2))
+    short = SimpleNamespace(track_id=2, blob=blob, age=40, ellipse=Ellipse(40.0, 52.0, 45, 22, np.pi / 2))
+    tall = SimpleNamespace(track_id=2, blob=blob, age=40, ellipse=Ellipse(40.0, 52.0, 55, 22, np.pi / 2))
     assert h.abt_frames == 0 and t._partial(h, short, W, H)  # 45 < 0.85 x 60 = 51
     assert not t._partial(h, tall, W, H)  # 55 >= 51: the target's blob itself changed
-    at_border = SimpleNamespace(blob=_rect_blob(0, 30, 20, 45), age=40, ellipse=short.ellipse)
+    at_border = SimpleNamespace(track_id=3, blob=_rect_blob(0, 30, 20, 45), age=40, ellipse=short.ellipse)
     assert not t._partial(h, at_border, W, H)  # a target leaving shrinks for real
     off = _tracker_with(person, cfg=HighLevelConfig(partial_major=0.0))
     off._hlts[1].areas, off._hlts[1].area_ellipses = h.areas, h.area_ellipses
@@ -603,11 +603,11 @@ def test_an_hlt_with_several_llts_takes_the_first_that_is_not_a_part_of_it():
     h = t._hlts[1]
     h.areas = [1000.0, 980.0, 1010.0]
     h.llts = {5, 6, 7}
-    part = SimpleNamespace(observation=1, confirmed=True, d2=0.5, age=2,
+    part = SimpleNamespace(track_id=5, observation=1, confirmed=True, d2=0.5, age=2,
                            blob=_rect_blob(33, 40, 15, 17))  # 255 px: a part of it
-    whole = SimpleNamespace(observation=1, confirmed=True, d2=2.0, age=2,
+    whole = SimpleNamespace(track_id=6, observation=1, confirmed=True, d2=2.0, age=2,
                             blob=_rect_blob(31, 20, 20, 50))  # 1000 px
-    tentative = SimpleNamespace(observation=1, confirmed=False, d2=0.1, age=1,
+    tentative = SimpleNamespace(track_id=7, observation=1, confirmed=False, d2=0.1, age=1,
                                 blob=_rect_blob(31, 20, 20, 50))
     live = {5: part, 6: whole, 7: tentative}
     assert t._matching_llt(h, live, W, H) is whole  # the best fit is only a part
@@ -618,7 +618,7 @@ def test_an_hlt_with_several_llts_takes_the_first_that_is_not_a_part_of_it():
     assert t._matching_llt(h, live, W, H) is whole  # confirmed before tentative
     assert t._matching_llt(h, {}, W, H) is None
     # ties on (confirmed, d²): the lowest LLT id
-    twin = SimpleNamespace(observation=1, confirmed=True, d2=2.0, age=2, blob=whole.blob)
+    twin = SimpleNamespace(track_id=9, observation=1, confirmed=True, d2=2.0, age=2, blob=whole.blob)
     h.llts = {6, 9}
     assert t._matching_llt(h, {9: twin, 6: whole}, W, H) is whole
 
